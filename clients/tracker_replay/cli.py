@@ -1,0 +1,5 @@
+"""`sparring-replay` (placeholder)."""
+
+
+def main(argv: list[str] | None = None) -> int:
+    return 0
