@@ -233,8 +233,8 @@ def _decode_fighter(data: memoryview, offset: int, index: int) -> FighterFrame:
         raise ParseError(f"{where}: unknown state code {state}")
     need = FIGHTER_HEADER_BYTES + JOINT_BYTES * joints
     if joints < 1 or len(data) - offset < need:
-        raise ParseError(f"{where}: joint count {joints} needs {need} bytes, "
-                         f"{len(data) - offset} left")
+        raise ParseError(f"truncated or lying joint count: {where} announces {joints} joints, "
+                         f"needs {need} bytes, {len(data) - offset} left")
     root = np.frombuffer(data, dtype=_F32, count=3, offset=offset + 8)
     rot = np.frombuffer(data, dtype=_F32, count=4 * joints, offset=offset + 20).reshape(joints, 4)
     return FighterFrame(fid, FighterState(state), generation, _finite(f"{where} root", root),
@@ -259,7 +259,8 @@ def decode_frame(data: bytes | bytearray | memoryview) -> Frame:
     least = HEADER_BYTES + count * (FIGHTER_HEADER_BYTES + JOINT_BYTES)
     if least > len(view):
         raise ParseError(
-            f"fighter count {count} needs at least {least} bytes, frame has {len(view)}"
+            f"truncated or lying fighter count: {count} fighters need at least {least} bytes, "
+            f"frame has {len(view)}"
         )
     fighters, offset = [], HEADER_BYTES
     for i in range(count):
