@@ -81,7 +81,11 @@ def builtin_dir() -> Path:
 def library(folder: str | Path | None = None) -> dict[str, Character]:
     """Every character in ``folder`` (default: the built-in ones), by name, sorted."""
     folder = Path(folder) if folder is not None else builtin_dir()
+    if not folder.is_dir():
+        raise CharacterError(f"{folder}: no such folder of characters")
     chars = [load(p) for p in sorted(folder.glob("*.json"))]
+    if not chars:
+        raise CharacterError(f"{folder}: no character files (*.json)")
     names = [c.name for c in chars]
     if len(set(names)) != len(names):
         raise CharacterError(f"{folder}: two characters share a name: {sorted(names)}")

@@ -1,0 +1,5 @@
+"""Subcommands of this package (none yet)."""
+
+from server.cli import Command
+
+COMMANDS: list[Command] = []
