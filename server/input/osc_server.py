@@ -1,0 +1,281 @@
+"""OSC over UDP: python-osc's asyncio server, routing messages to osc_parse and enqueueing.
+
+Built on python-osc's AsyncIOOSCUDPServer and Dispatcher, with two changes that matter for a
+real-time loop:
+
+- Dispatcher(strict_timing=False): python-osc's default sleeps on the receive path until a
+  bundle's future timetag; here every message is handled on arrival (t_s is arrival time).
+- Our own datagram protocol: python-osc's swallows its ParseError silently and lets other
+  decoding errors (bad UTF-8, deep bundle nesting) escape as tracebacks from the event loop.
+  Ours decodes each datagram once, counts every failure in the RejectCounter, and then calls
+  the dispatcher's handlers itself (no sleeping, no replies to the sender).
+
+Poses are accepted from any address (trackers live on the LAN). Commands (/fighter/order,
+/fighter/character) only from `command_networks` (default loopback 127.0.0.0/8 and ::1);
+others are rejected and counted. Handlers only parse and call the given callbacks; an
+exception from a callback is counted, never propagated into the event loop.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import ipaddress
+import logging
+import time
+from collections.abc import Callable, Iterable, Mapping
+from typing import Any
+
+from pythonosc import osc_packet
+from pythonosc.dispatcher import Dispatcher, Handler
+from pythonosc.osc_server import AsyncIOOSCUDPServer
+
+from server.input import osc_parse
+from server.input.calibration import DTRACK_ROOM, IDENTITY, Calibration
+from server.input.osc_parse import ParseError, QuatOrder
+from server.input.rejects import RejectCounter
+from server.input.samples import Command, PoseSample
+
+log = logging.getLogger(__name__)
+
+DEFAULT_PORT = 9000
+DEFAULT_COMMAND_NETWORKS = ("127.0.0.0/8", "::1/128")
+# Our messages are tens of bytes and a bundle of many bodies a few hundred; python-osc scans
+# strings byte by byte in Python, so large datagrams are refused before it sees them.
+MAX_DATAGRAM = 8192
+MAX_ADDRESS = 256
+MAX_CACHED_ADDRESSES = 256
+_SUPPORTED_TAGS = frozenset(b"ihfdsbrmtTFN[]")
+
+Network = ipaddress.IPv4Network | ipaddress.IPv6Network
+
+
+def precheck(data: bytes) -> str | None:
+    """A reject reason for datagrams we refuse before python-osc decodes them, else None.
+
+    Cheap (C-speed bytes searches): size, an address NUL within MAX_ADDRESS bytes, and for
+    plain messages type tags python-osc knows (it logs a WARNING per unknown tag otherwise).
+    """
+    if len(data) > MAX_DATAGRAM:
+        return "oversize"
+    if data[:1] != b"/":
+        return None  # bundles and garbage: python-osc decides
+    end = data.find(b"\0", 0, MAX_ADDRESS)
+    if end < 0:
+        return "garbage"
+    start = (end // 4 + 1) * 4
+    if data[start : start + 1] != b",":
+        return None
+    tag_end = data.find(b"\0", start)
+    tags = data[start + 1 : tag_end if tag_end >= 0 else len(data)]
+    return None if _SUPPORTED_TAGS.issuperset(tags) else "unsupported-type-tag"
+
+
+class _Protocol(AsyncIOOSCUDPServer._OSCProtocolFactory):
+    """Decodes each datagram once, counts failures, runs handlers; never raises."""
+
+    def __init__(self, edge: OscInput) -> None:
+        super().__init__(edge.dispatcher)
+        self._edge = edge
+        # python-osc compiles a regex and scans every mapping per message; the mapping is
+        # fixed once serving, so plain addresses (the 300 Hz head stream) are looked up once.
+        self._handlers: dict[str, list[Handler]] = {}
+
+    def _handlers_for(self, address: str) -> list[Handler]:
+        handlers = self._handlers.get(address)
+        if handlers is None:
+            handlers = list(self.dispatcher.handlers_for_address(address))
+            if len(self._handlers) < MAX_CACHED_ADDRESSES and not osc_parse.has_pattern(address):
+                self._handlers[address] = handlers
+        return handlers
+
+    def datagram_received(self, data: bytes, client_address: tuple[Any, ...]) -> None:
+        edge = self._edge
+        edge.arrival_s = edge.clock()
+        reason = precheck(data)
+        if reason is not None:
+            edge.reject(reason, "datagram refused")
+            return
+        try:
+            packet = osc_packet.OscPacket(data)
+        except Exception as exc:  # python-osc raises more than its ParseError on garbage
+            edge.reject("garbage", exc)
+            return
+        for timed in packet.messages:
+            for handler in self._handlers_for(timed.message.address):
+                try:
+                    handler.invoke(client_address, timed.message)
+                except Exception as exc:  # a bug in a handler must not stop the loop
+                    edge.reject("handler-error", exc)
+
+    def error_received(self, exc: Exception) -> None:
+        log.debug("OSC socket error: %s", exc)
+
+
+class _Server(AsyncIOOSCUDPServer):
+    """python-osc's asyncio server with our protocol in place of its own."""
+
+    def __init__(self, address: tuple[str, int], edge: OscInput) -> None:
+        loop = asyncio.get_running_loop()
+        super().__init__(address, edge.dispatcher, loop)  # type: ignore[arg-type]
+        self._edge = edge
+
+    def create_serve_endpoint(self) -> Any:
+        return self._loop.create_datagram_endpoint(
+            lambda: _Protocol(self._edge), local_addr=self._server_address
+        )
+
+
+class OscInput:
+    """The OSC input edge. `await start()` binds the UDP port, `await stop()` closes it.
+
+    on_sample(PoseSample) and on_command(OrderCommand | CharacterCommand) are called from
+    the event loop for each valid message; rejects counts the rest under source "osc".
+    clock gives t_s (pass the server's monotonic clock). dtrack_bodies maps /dtrack/6d ids
+    to body names.
+    """
+
+    def __init__(
+        self,
+        on_sample: Callable[[PoseSample], object],
+        on_command: Callable[[Command], object],
+        rejects: RejectCounter,
+        *,
+        host: str = "0.0.0.0",
+        port: int = DEFAULT_PORT,
+        quat_order: QuatOrder = "xyzw",
+        calibration: Calibration = IDENTITY,
+        dtrack_calibration: Calibration = DTRACK_ROOM,
+        dtrack_bodies: Mapping[int, str] | None = None,
+        command_networks: Iterable[str] = DEFAULT_COMMAND_NETWORKS,
+        clock: Callable[[], float] = time.monotonic,
+        source: str = "osc",
+    ) -> None:
+        if quat_order not in ("xyzw", "wxyz"):
+            raise ValueError(f"quat_order must be 'xyzw' or 'wxyz', got {quat_order!r}")
+        self._on_sample = on_sample
+        self._on_command = on_command
+        self._rejects = rejects
+        self._host, self._port = host, port
+        self._quat_order: QuatOrder = quat_order
+        self._calibration = calibration
+        self._dtrack_calibration = dtrack_calibration
+        self._dtrack_bodies = dict({0: "head"} if dtrack_bodies is None else dtrack_bodies)
+        self._networks: tuple[Network, ...] = tuple(
+            ipaddress.ip_network(n) for n in command_networks
+        )
+        self._allowed_cache: dict[str, bool] = {}
+        self.clock = clock
+        self.source = source
+        self.arrival_s = 0.0
+        self._transport: asyncio.BaseTransport | None = None
+        self.dispatcher = self._make_dispatcher()
+
+    def _make_dispatcher(self) -> Dispatcher:
+        dispatcher = Dispatcher(strict_timing=False)
+        dispatcher.map(osc_parse.POSE_ADDRESS_PATTERN, self._pose, needs_reply_address=True)
+        dispatcher.map(osc_parse.DTRACK_6D_ADDRESS, self._dtrack6d, needs_reply_address=True)
+        dispatcher.map(osc_parse.ORDER_ADDRESS, self._order, needs_reply_address=True)
+        dispatcher.map(osc_parse.CHARACTER_ADDRESS, self._character, needs_reply_address=True)
+        dispatcher.set_default_handler(self._unknown, needs_reply_address=True)
+        return dispatcher
+
+    async def start(self) -> tuple[str, int]:
+        """Bind and serve; returns the bound (host, port) (useful with port 0)."""
+        transport, _ = await _Server((self._host, self._port), self).create_serve_endpoint()
+        self._transport = transport
+        host, port = transport.get_extra_info("sockname")[:2]
+        log.info("OSC input listening on udp %s:%d", host, port)
+        return host, port
+
+    async def stop(self) -> None:
+        """Close the socket; safe to call twice."""
+        if self._transport is not None:
+            self._transport.close()
+            self._transport = None
+
+    def reject(self, reason: str, detail: object) -> None:
+        """Count one rejected input and log it at DEBUG."""
+        self._rejects.reject(self.source, reason)
+        log.debug("OSC reject (%s): %s", reason, detail)
+
+    def _emit(self, callback: Callable[[Any], object], value: object) -> None:
+        try:
+            callback(value)
+        except Exception as exc:
+            self.reject("enqueue-failed", exc)
+
+    def _pose(self, client: tuple[Any, ...], address: str, *args: object) -> None:
+        if osc_parse.has_pattern(address):
+            self.reject("pattern-address", address[:80])
+            return
+        try:
+            sample = osc_parse.parse_pose(
+                address,
+                args,
+                t_s=self.arrival_s,
+                source=self.source,
+                quat_order=self._quat_order,
+                calibration=self._calibration,
+            )
+        except ParseError as exc:
+            self.reject("bad-pose", exc)
+            return
+        self._emit(self._on_sample, sample)
+
+    def _dtrack6d(self, client: tuple[Any, ...], address: str, *args: object) -> None:
+        try:
+            sample = osc_parse.parse_dtrack6d(
+                args,
+                t_s=self.arrival_s,
+                source=self.source,
+                body_names=self._dtrack_bodies,
+                calibration=self._dtrack_calibration,
+            )
+        except ParseError as exc:
+            self.reject("bad-dtrack6d", exc)
+            return
+        self._emit(self._on_sample, sample)
+
+    def _order(self, client: tuple[Any, ...], address: str, *args: object) -> None:
+        if self._command_allowed(client, address):
+            try:
+                command = osc_parse.parse_order(args, source=f"{self.source}:{client[0]}")
+            except ParseError as exc:
+                self.reject("bad-order", exc)
+                return
+            self._emit(self._on_command, command)
+
+    def _character(self, client: tuple[Any, ...], address: str, *args: object) -> None:
+        if self._command_allowed(client, address):
+            try:
+                command = osc_parse.parse_character(args, source=f"{self.source}:{client[0]}")
+            except ParseError as exc:
+                self.reject("bad-character", exc)
+                return
+            self._emit(self._on_command, command)
+
+    def _unknown(self, client: tuple[Any, ...], address: str, *args: object) -> None:
+        self.reject("unknown-address", address[:80])
+
+    def _command_allowed(self, client: tuple[Any, ...], address: str) -> bool:
+        if osc_parse.has_pattern(address):
+            self.reject("pattern-address", address[:80])
+            return False
+        host = str(client[0])
+        allowed = self._allowed_cache.get(host)
+        if allowed is None:
+            allowed = self._host_allowed(host)
+            if len(self._allowed_cache) < 1024:  # bounded: spoofed floods of sources
+                self._allowed_cache[host] = allowed
+        if not allowed:
+            self.reject("command-not-allowed", host)
+        return allowed
+
+    def _host_allowed(self, host: str) -> bool:
+        try:
+            ip = ipaddress.ip_address(host.split("%", 1)[0])
+        except ValueError:
+            return False
+        if isinstance(ip, ipaddress.IPv6Address) and ip.ipv4_mapped is not None:
+            ip = ip.ipv4_mapped
+        return any(ip in net for net in self._networks)
