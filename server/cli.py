@@ -54,7 +54,9 @@ def build_parser(commands: Sequence[Command]) -> argparse.ArgumentParser:
                 continue
             parent = key[:-1]
             if parent not in groups:
-                groups[parent] = parsers[parent].add_subparsers(dest=f"cmd{len(parent)}", required=True)
+                groups[parent] = parsers[parent].add_subparsers(
+                    dest=f"cmd{len(parent)}", required=True
+                )
             leaf = depth == len(cmd.path)
             parsers[key] = groups[parent].add_parser(key[-1], help=cmd.help if leaf else None)
         cmd.configure(parsers[cmd.path])

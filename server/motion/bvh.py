@@ -172,14 +172,18 @@ def _parse_frames_header(lines: list[str], start: int, source: str) -> tuple[int
     try:
         n_frames = int(frames_txt)
     except ValueError:
-        raise BvhError(source, start + 1, f"frame count must be an integer, found {frames_txt!r}") from None
+        raise BvhError(
+            source, start + 1, f"frame count must be an integer, found {frames_txt!r}"
+        ) from None
     if not 0 < n_frames <= MAX_FRAMES:
         raise BvhError(source, start + 1, f"frame count {n_frames} outside 1..{MAX_FRAMES}")
     time_txt = _header_value(lines, start + 1, "Frame Time:", source)
     try:
         frame_time = float(time_txt)
     except ValueError:
-        raise BvhError(source, start + 2, f"frame time must be a number, found {time_txt!r}") from None
+        raise BvhError(
+            source, start + 2, f"frame time must be a number, found {time_txt!r}"
+        ) from None
     if not (np.isfinite(frame_time) and frame_time > 0):
         raise BvhError(source, start + 2, f"frame time must be positive, found {time_txt}")
     return n_frames, frame_time
@@ -191,14 +195,18 @@ def _parse_values(
     rows = [(i + 1, ln) for i, ln in enumerate(lines[first:], start=first) if ln.strip()]
     if len(rows) < n_frames:
         raise BvhError(
-            source, len(lines), f"truncated MOTION block: {n_frames} frames declared, {len(rows)} found"
+            source,
+            len(lines),
+            f"truncated MOTION block: {n_frames} frames declared, {len(rows)} found",
         )
     if len(rows) > n_frames:
         raise BvhError(source, rows[n_frames][0], f"more frame lines than the {n_frames} declared")
     split = [ln.split() for _, ln in rows]
     for (line, _), values in zip(rows, split, strict=True):
         if len(values) != n_channels:
-            raise BvhError(source, line, f"{len(values)} values on a frame line, expected {n_channels}")
+            raise BvhError(
+                source, line, f"{len(values)} values on a frame line, expected {n_channels}"
+            )
     try:
         data = np.array([v for vals in split for v in vals], dtype=np.float64)
     except ValueError:

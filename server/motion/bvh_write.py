@@ -53,13 +53,17 @@ def _channel_values(motion: Motion, scale: float) -> NDArray[np.float64]:
     columns: list[NDArray[np.float64]] = []
     for j, chans in enumerate(skel.channels):
         order = skel.rotation_order(j)
-        if not skel.has_position(j) and not np.allclose(motion.lpos_m[:, j], skel.offsets_m[j], atol=1e-9):
+        if not skel.has_position(j) and not np.allclose(
+            motion.lpos_m[:, j], skel.offsets_m[j], atol=1e-9
+        ):
             raise ValueError(
                 f"joint {skel.names[j]!r} is translated but has no position channels to store it"
             )
         angles = np.rad2deg(quat.to_euler(order, motion.lrot[:, j])) if len(order) == 3 else None
         if order and angles is None:
-            raise ValueError(f"joint {skel.names[j]!r}: writing {len(order)} rotation channels is unsupported")
+            raise ValueError(
+                f"joint {skel.names[j]!r}: writing {len(order)} rotation channels is unsupported"
+            )
         rot_i = 0
         for c in chans:
             if c in POSITION_CHANNELS:

@@ -39,9 +39,7 @@ class Character:
         object.__setattr__(self, "skeleton", humanoid.build_skeleton(self.segments_m))
         computed = humanoid.standing_height_m(self.segments_m)
         if abs(computed - self.height_m) > HEIGHT_TOLERANCE_M:
-            raise ValueError(
-                f"height_m is {self.height_m} but the segments give {computed:.3f} m"
-            )
+            raise ValueError(f"height_m is {self.height_m} but the segments give {computed:.3f} m")
         for role, joint in self.strike_joints.items():
             if joint not in self.skeleton.names:
                 raise ValueError(f"strike joint {role}={joint!r} is not a joint")

@@ -31,8 +31,8 @@ def forward(
     """
     lrot = np.asarray(lrot, dtype=np.float64)
     lpos_m = np.asarray(lpos_m, dtype=np.float64)
-    grot = np.empty(np.broadcast_shapes(lrot.shape[:-1] + (4,), lpos_m.shape[:-1] + (4,)))
-    gpos = np.empty(grot.shape[:-1] + (3,))
+    grot = np.empty(np.broadcast_shapes((*lrot.shape[:-1], 4), (*lpos_m.shape[:-1], 4)))
+    gpos = np.empty((*grot.shape[:-1], 3))
     lrot = np.broadcast_to(lrot, grot.shape)
     lpos_m = np.broadcast_to(lpos_m, gpos.shape)
     grot[..., 0, :] = lrot[..., 0, :]
@@ -63,9 +63,7 @@ def rest_positions(skeleton: Skeleton) -> NDArray[np.float64]:
     return forward(skeleton, quat.identity((skeleton.n_joints,)), skeleton.offsets_m)[1]
 
 
-def to_local(
-    skeleton: Skeleton, grot: NDArray[np.float64]
-) -> NDArray[np.float64]:
+def to_local(skeleton: Skeleton, grot: NDArray[np.float64]) -> NDArray[np.float64]:
     """Local rotations ``(..., J, 4)`` from world rotations (the inverse of the sweep)."""
     lrot = np.array(grot, dtype=np.float64, copy=True)
     par = skeleton.parents[1:]

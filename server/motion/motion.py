@@ -66,4 +66,6 @@ class Motion:
 
     def frames(self, start: int, stop: int | None = None) -> Motion:
         """The frames ``[start, stop)`` as a new motion."""
-        return Motion(self.skeleton, self.lrot[start:stop], self.lpos_m[start:stop], self.frame_time_s)
+        return Motion(
+            self.skeleton, self.lrot[start:stop], self.lpos_m[start:stop], self.frame_time_s
+        )
