@@ -33,6 +33,7 @@ import math
 import struct
 from dataclasses import dataclass, field
 from enum import IntEnum
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -48,7 +49,8 @@ FLAG_HEAD_VALID = 0x01
 FLAG_TARGET_VALID = 0x02
 _F32 = np.dtype("<f4")
 
-FloatArray = npt.NDArray[np.float32]
+# Fields accept any float array (and are stored as little-endian float32 after __post_init__).
+FloatArray = npt.NDArray[np.floating[Any]]
 
 
 class ParseError(ValueError):

@@ -31,7 +31,7 @@ BAD = json.loads((VECTORS / "bad_frames.json").read_text())["cases"]
 
 
 def load(path: Path) -> dict[str, Any]:
-    return json.loads(path.read_text())  # type: ignore[no-any-return]
+    return json.loads(path.read_text())
 
 
 def frame_from_values(v: dict[str, Any]) -> Frame:
@@ -201,7 +201,8 @@ def test_mutated_frames_decode_or_raise_parse_error(index: int, value: int, cut:
     lambda: Frame(2**32, 0.0),
     lambda: Frame(0, -0.5),
     lambda: Frame(0, 0.0, head_rotation=np.zeros(3)),
-    lambda: Frame(0, 0.0, fighters=(FighterFrame(1, 0, 0, np.zeros(3), np.zeros((1, 4))),) * 2),
+    lambda: Frame(0, 0.0, fighters=(FighterFrame(1, FighterState.GUARD, 0, np.zeros(3),
+                                                 np.zeros((1, 4))),) * 2),
 ], ids=["no joints", "rot shape", "root shape", "id range", "state", "nan", "frame id",
         "negative time", "head shape", "duplicate ids"])
 def test_invalid_dataclasses_raise_value_error(make: Any) -> None:
