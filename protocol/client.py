@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from types import TracebackType
 
 from websockets.asyncio.client import ClientConnection, connect
-from websockets.exceptions import WebSocketException
+from websockets.exceptions import InvalidURI, WebSocketException
 from websockets.uri import parse_uri
 
 from protocol import frame as wire
@@ -66,7 +66,10 @@ class StreamClient:
                  backoff_factor: float = 2.0, max_pending_frames: int = 8,
                  max_queued_messages: int = 1024, open_timeout_s: float = 5.0) -> None:
         self.url = f"ws://{host}:{port}{path}"
-        parse_uri(self.url)  # a bad address is the caller's error now, not a retry loop later
+        try:  # a bad address is the caller's error now, not a retry loop later
+            parse_uri(self.url)
+        except InvalidURI as exc:
+            raise ValueError(f"bad stream address {self.url!r}: {exc}") from None
         self.initial_backoff_s, self.max_backoff_s = initial_backoff_s, max_backoff_s
         self.backoff_factor, self.open_timeout_s = backoff_factor, open_timeout_s
         self.max_pending_frames, self.max_queued_messages = max_pending_frames, max_queued_messages
