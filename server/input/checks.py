@@ -34,3 +34,19 @@ def unit_quaternion(xyzw: Sequence[float], tol: float = QUAT_NORM_TOL) -> tuple[
     if abs(norm - 1.0) > tol:
         return None
     return tuple(v / norm for v in xyzw)
+
+
+def rotation_problem(columns: Sequence[float], tol: float = 1e-3) -> str | None:
+    """None if nine values (a 3x3 matrix stored column by column, as DTrack sends it) form a
+    rotation within tol (orthonormal columns, determinant +1), else why not.
+
+    tol allows for trackers that print matrix entries with about six decimals.
+    """
+    a, b, c = columns[0:3], columns[3:6], columns[6:9]
+    for u, v, want in ((a, a, 1), (b, b, 1), (c, c, 1), (a, b, 0), (a, c, 0), (b, c, 0)):
+        if abs(u[0] * v[0] + u[1] * v[1] + u[2] * v[2] - want) > tol:
+            return "columns are not orthonormal"
+    cross = (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+    if abs(cross[0] * c[0] + cross[1] * c[1] + cross[2] * c[2] - 1) > tol:
+        return "determinant is not +1 (a mirror)"
+    return None

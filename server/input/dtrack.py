@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from server.input.rotations import is_rotation
+from server.input.checks import rotation_problem
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -150,7 +150,14 @@ class _Line:
     def numbers(self, tokens: list[str], count: int, what: str) -> list[float]:
         if len(tokens) < count:
             raise self.error(f"{what} block has {len(tokens)} values, needs {count}")
-        return [self.number(t, what) for t in tokens[:count]]
+        try:
+            values = list(map(float, tokens[:count]))
+        except ValueError:
+            raise self.error(f"{what} block has a value that is not a number") from None
+        # float() also reads "1_000", "nan" and "inf"; any nan/inf makes the sum non-finite
+        if not math.isfinite(math.fsum(values)) or any("_" in t for t in tokens[:count]):
+            raise self.error(f"{what} block has a value that is not a finite number")
+        return values
 
     def count_and_blocks(self) -> tuple[int, list[list[str]]]:
         head, bracket, tail = self.rest.partition("[")
@@ -186,10 +193,10 @@ def _position(line: _Line, tokens: list[str]) -> FloatArray:
 
 def _rotation(line: _Line, tokens: list[str], tracked: bool) -> FloatArray:
     values = line.numbers(tokens, 9, "rotation")
-    rot = np.array(values, dtype=np.float64).reshape(3, 3).T  # stored column by column
-    if tracked and not bool(is_rotation(rot)):
-        raise line.error("rotation matrix of a tracked body is not a rotation")
-    return rot
+    problem = rotation_problem(values) if tracked else None
+    if problem is not None:
+        raise line.error(f"rotation matrix of a tracked body: {problem}")
+    return np.array(values, dtype=np.float64).reshape(3, 3).T  # stored column by column
 
 
 def _parse_6d(line: _Line) -> tuple[DTrackBody, ...]:

@@ -27,8 +27,8 @@ from typing import Literal
 import numpy as np
 
 from server.input.calibration import DTRACK_ROOM, IDENTITY, Calibration
-from server.input.checks import MAX_ABS_M, position_problem, unit_quaternion
-from server.input.rotations import is_rotation, matrix_to_quat
+from server.input.checks import MAX_ABS_M, position_problem, rotation_problem, unit_quaternion
+from server.input.rotations import matrix_to_quat
 from server.input.samples import ORDERS, CharacterCommand, OrderCommand, PoseSample
 
 QuatOrder = Literal["xyzw", "wxyz"]
@@ -127,9 +127,10 @@ def parse_dtrack6d(
     problem = position_problem(values[:3], max_abs=MAX_ABS_M / calibration.scale)
     if problem is not None:
         raise ParseError(f"/dtrack/6d position: {problem}")
+    problem = rotation_problem(values[3:])
+    if problem is not None:
+        raise ParseError(f"/dtrack/6d matrix: {problem}")
     rot = np.array(values[3:], dtype=np.float64).reshape(3, 3).T  # stored column by column
-    if not bool(is_rotation(rot)):
-        raise ParseError("/dtrack/6d matrix is not a rotation")
     world_pos = calibration.positions(values[:3])
     if position_problem(world_pos.tolist()) is not None:
         raise ParseError("/dtrack/6d position out of range after calibration")

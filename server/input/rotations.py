@@ -25,47 +25,46 @@ def quat_to_matrix(quat: npt.ArrayLike) -> FloatArray:
     return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
 
 
+def _linear_forms() -> FloatArray:
+    """(20, 10) weights: rows 0-15 give the four candidate formulas (4 components each), rows
+    16-19 the decision terms (m00, m11, m22, trace), from features [1, m00, m01, ..., m22]."""
+    names = ["1", "00", "01", "02", "10", "11", "12", "20", "21", "22"]
+    forms = [
+        ["1 +00 -11 -22", "+01 +10", "+02 +20", "+21 -12"],
+        ["+01 +10", "1 -00 +11 -22", "+12 +21", "+02 -20"],
+        ["+02 +20", "+12 +21", "1 -00 -11 +22", "+10 -01"],
+        ["+21 -12", "+02 -20", "+10 -01", "1 +00 +11 +22"],
+    ]
+    rows = [term for formula in forms for term in formula] + ["+00", "+11", "+22", "+00 +11 +22"]
+    weights = np.zeros((len(rows), len(names)))
+    for r, row in enumerate(rows):
+        for term in row.split():
+            sign = -1.0 if term[0] == "-" else 1.0
+            weights[r, names.index(term.lstrip("+-"))] += sign
+    return weights
+
+
+_FORMS = _linear_forms()
+
+
 def matrix_to_quat(matrix: npt.ArrayLike) -> FloatArray:
     """(..., 3, 3) rotation matrices -> (..., 4) unit quaternions x, y, z, w with w >= 0.
 
-    Picks, per matrix, the numerically best of the four classic formulas (largest of the
-    trace and the diagonal), so near-180-degree rotations stay accurate. The sign is made
-    canonical (w >= 0) so equal rotations give equal quaternions.
+    Picks, per matrix, the numerically best of the four classic formulas (the one dividing
+    by the largest of the trace and the diagonal terms), so near-180-degree rotations stay
+    accurate. Every formula is linear in the matrix entries, so one matrix product gives all
+    of them (numpy's per-call overhead dominates for the few bodies of a frame). The sign is
+    made canonical (w >= 0) so equal rotations give equal quaternions.
     """
     R = np.asarray(matrix, dtype=np.float64)
-    trace = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
-    candidates = np.stack(
-        [_from_diagonal(R, i, trace) for i in range(3)] + [_from_trace(R, trace)], axis=-2
-    )
-    decision = np.stack([R[..., 0, 0], R[..., 1, 1], R[..., 2, 2], trace], axis=-1)
-    best = np.argmax(decision, axis=-1)[..., None, None]
-    q = np.take_along_axis(candidates, best, axis=-2)[..., 0, :]
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    return np.where(q[..., 3:4] < 0, -q, q)
-
-
-def _from_diagonal(R: FloatArray, i: int, trace: FloatArray) -> FloatArray:
-    """Unnormalised quaternion from the formula that divides by the i-th diagonal term."""
-    j, k = (i + 1) % 3, (i + 2) % 3
-    q = np.empty((*R.shape[:-2], 4))
-    q[..., i] = 1 - trace + 2 * R[..., i, i]
-    q[..., j] = R[..., j, i] + R[..., i, j]
-    q[..., k] = R[..., k, i] + R[..., i, k]
-    q[..., 3] = R[..., k, j] - R[..., j, k]
-    return q
-
-
-def _from_trace(R: FloatArray, trace: FloatArray) -> FloatArray:
-    """Unnormalised quaternion from the formula that divides by 1 + trace."""
-    return np.stack(
-        [
-            R[..., 2, 1] - R[..., 1, 2],
-            R[..., 0, 2] - R[..., 2, 0],
-            R[..., 1, 0] - R[..., 0, 1],
-            1 + trace,
-        ],
-        axis=-1,
-    )
+    lead = R.shape[:-2]
+    flat = R.reshape(-1, 9)
+    features = np.concatenate([np.ones((flat.shape[0], 1)), flat], axis=1)
+    forms = features @ _FORMS.T  # (n, 20)
+    best = np.argmax(forms[:, 16:], axis=1)
+    q = forms[:, :16].reshape(-1, 4, 4)[np.arange(flat.shape[0]), best]
+    q *= np.where(q[:, 3:4] < 0, -1.0, 1.0) / np.sqrt(np.sum(q * q, axis=-1, keepdims=True))
+    return q.reshape((*lead, 4))
 
 
 def is_rotation(matrix: npt.ArrayLike, tol: float = 1e-3) -> npt.NDArray[np.bool_]:
