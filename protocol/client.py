@@ -6,9 +6,10 @@ and reconnects with exponential back-off when the server goes away. A hello or f
 another protocol version is fatal: the client closes and the iterator (and run()) raise
 UnsupportedVersionError, since reconnecting would not help.
 
-Thread use (a native render loop): run `asyncio.run(client.run())` in a thread and read
-`client.latest_frame` / `client.fighters` from the render thread; both are replaced
-whole, never mutated, so a reader always sees a consistent object.
+Thread use (a native render loop): run `asyncio.run(client.run())` in a thread, read
+`client.latest_frame` / `client.fighters` from the render thread (both are replaced whole,
+never mutated, so a reader always sees a consistent object) and end with
+`client.stop_threadsafe()` then joining the thread.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from collections.abc import AsyncIterator
 from dataclasses import dataclass
 from types import TracebackType
 
-from websockets.asyncio.client import ClientConnection, connect
+from websockets.asyncio.client import connect
 from websockets.exceptions import InvalidURI, WebSocketException
 from websockets.uri import parse_uri
 
@@ -84,7 +85,7 @@ class StreamClient:
         self._pending_frames = 0
         self._closing = False
         self._task: asyncio.Task[None] | None = None
-        self._ws: ClientConnection | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
 
     # ---- lifecycle ----
 
@@ -113,9 +114,11 @@ class StreamClient:
         self._push(_End())
 
     async def run(self) -> None:
-        """Connect, read, and reconnect with back-off until close(); raises on a fatal error."""
+        """Connect, read, and reconnect with back-off until close() or stop_threadsafe();
+        raises on a fatal error."""
         if self._task is None:
             self._task = asyncio.current_task()
+        self._loop = asyncio.get_running_loop()
         delay_s = self.initial_backoff_s
         try:
             while not self._closing:
@@ -131,6 +134,23 @@ class StreamClient:
             self.connected = False
             self._push(_End(exc))
             raise
+        except asyncio.CancelledError:
+            if not self._closing:
+                raise
+            # Stopped on purpose (close / stop_threadsafe): end like a normal return.
+
+    def stop_threadsafe(self) -> None:
+        """Stop a client whose run() is going on in another thread's event loop; from any
+        thread. That run() then returns. Does nothing before run() has started."""
+        loop = self._loop
+        if loop is not None and not loop.is_closed():
+            loop.call_soon_threadsafe(self._request_stop)
+
+    def _request_stop(self) -> None:
+        self._closing = True
+        if self._task is not None:
+            self._task.cancel()
+        self._push(_End())
 
     async def _session(self) -> bool:
         """One connection, until it ends. True if a hello arrived (the server was healthy)."""
@@ -138,15 +158,12 @@ class StreamClient:
         try:
             async with connect(self.url, open_timeout=self.open_timeout_s, compression=None,
                                proxy=None, max_size=MAX_MESSAGE_BYTES) as ws:
-                self._ws = ws
                 log.info("connected to %s", self.url)
                 async for raw in ws:
                     self._handle(raw)
                 reason = f"server closed the connection ({ws.close_code})"
         except (OSError, TimeoutError, WebSocketException) as exc:
             reason = f"{type(exc).__name__}: {exc}"
-        finally:
-            self._ws = None
         self._disconnected(reason)
         return self.hello is not None
 

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import queue
+import threading
+import time
 from collections.abc import AsyncIterator, Awaitable, Callable, Coroutine
 from typing import Any
 
@@ -181,3 +184,47 @@ def test_iteration_ends_after_close() -> None:
 def test_a_bad_address_is_refused_up_front() -> None:
     with pytest.raises(ValueError):
         StreamClient("127.0.0.1", 80, path="no-slash")
+
+
+def serve_in_thread(handler: Handler) -> tuple[int, Callable[[], None]]:
+    """A server on its own event loop thread (the render node test drives threads, not a loop)."""
+    ready: queue.Queue[tuple[int, asyncio.AbstractEventLoop, asyncio.Event]] = queue.Queue()
+
+    async def body() -> None:
+        server, port = await start(handler)
+        stop = asyncio.Event()
+        ready.put((port, asyncio.get_running_loop(), stop))
+        await stop.wait()
+        server.close()
+        await server.wait_closed()
+
+    thread = threading.Thread(target=lambda: asyncio.run(body()), daemon=True)
+    thread.start()
+    port, loop, stop = ready.get(timeout=10)
+
+    def shutdown() -> None:
+        loop.call_soon_threadsafe(stop.set)
+        thread.join(10)
+    return port, shutdown
+
+
+def test_render_node_usage_from_the_readme() -> None:
+    port, shutdown = serve_in_thread(sending(hello(), *(frame(i) for i in range(5))))
+    client = StreamClient("127.0.0.1", port)
+    network = threading.Thread(target=lambda: asyncio.run(client.run()), daemon=True)
+    network.start()
+    try:
+        deadline = time.monotonic() + 20  # a bound against hanging, not a speed assertion
+        while (client.latest_frame is None or client.latest_frame.frame_id < 4) \
+                and time.monotonic() < deadline:
+            time.sleep(0.01)
+        latest = client.latest_frame
+        assert latest is not None and latest.frame_id == 4
+        fighter = latest.fighters[0]
+        sk = client.skeleton_for(fighter.fighter_id, fighter.generation)
+        assert sk is not None and sk.joint_count == fighter.local_rotations.shape[0] == 3
+    finally:
+        client.stop_threadsafe()
+        network.join(10)
+        shutdown()
+    assert not network.is_alive()  # run() returned after stop_threadsafe()
