@@ -78,6 +78,10 @@ class FighterState(IntEnum):
     HOLDING = 4  # pose held still (at contact, or paused by the supervisor)
 
 
+_STATE_CODES = frozenset(int(s) for s in FighterState)
+_TRACKING_CODES = frozenset(int(t) for t in TrackingStatus)
+
+
 def _f32(name: str, value: npt.ArrayLike, shape: tuple[int, ...]) -> FloatArray:
     """Little-endian float32 array of an exact shape and finite values, or ValueError."""
     arr = np.asarray(value, dtype=_F32)
@@ -231,7 +235,7 @@ def _decode_fighter(data: memoryview, offset: int, index: int) -> FighterFrame:
     fid, state, reserved, generation, joints = FIGHTER_HEADER.unpack_from(data, offset)[:5]
     if reserved != 0:
         raise ParseError(f"{where}: reserved byte is {reserved}, expected 0")
-    if state not in FighterState._value2member_map_:
+    if state not in _STATE_CODES:
         raise ParseError(f"{where}: unknown state code {state}")
     need = FIGHTER_HEADER_BYTES + JOINT_BYTES * joints
     if joints < 1 or len(data) - offset < need:
@@ -252,7 +256,7 @@ def decode_frame(data: bytes | bytearray | memoryview) -> Frame:
     view = memoryview(data).cast("B")
     _check_header_start(view)
     (_, _, count, frame_id, tracking, flags, reserved, time_s) = HEADER.unpack_from(view, 0)[:8]
-    if tracking not in TrackingStatus._value2member_map_:
+    if tracking not in _TRACKING_CODES:
         raise ParseError(f"unknown tracking status {tracking}")
     if flags & ~(FLAG_HEAD_VALID | FLAG_TARGET_VALID) or reserved != 0:
         raise ParseError(f"reserved header bits set (flags {flags:#04x}, reserved {reserved})")
