@@ -114,6 +114,8 @@ class Event:
     point_m: tuple[float, float, float] | None = None
     error_m: float | None = None
     reason: str | None = None
+    # Further fields of the kind (order_id, clip, search_ms, head_error_m, hit, ...): JSON values.
+    extra: Mapping[str, Any] = field(default_factory=dict)
 
 
 Message = Hello | SkeletonChange | Event
@@ -158,6 +160,7 @@ def event_json(event: Event) -> str:
               "point_m": event.point_m, "error_m": event.error_m, "reason": event.reason}
     body.update({k: (list(v) if isinstance(v, tuple) else v)
                  for k, v in extras.items() if v is not None})
+    body.update({k: v for k, v in event.extra.items() if k not in body})
     return json.dumps(body)
 
 
@@ -263,6 +266,11 @@ def _parse_hello(obj: Mapping[str, Any]) -> Hello:
     return Hello(VERSION, rate_hz, fighters)
 
 
+_EVENT_KEYS = frozenset(
+    ("type", "kind", "t_s", "fighter", "order", "target_m", "point_m", "error_m", "reason")
+)
+
+
 def _parse_event(obj: Mapping[str, Any]) -> Event:
     kind = _str(_get(obj, "kind", "event"), "event.kind")
     for key in _REQUIRED.get(kind, ()):
@@ -282,6 +290,7 @@ def _parse_event(obj: Mapping[str, Any]) -> Event:
         point_m=None if obj.get("point_m") is None else _vec3(obj["point_m"], "event.point_m"),
         error_m=error_m,
         reason=None if reason is None else _str(reason, "event.reason"),
+        extra={k: v for k, v in obj.items() if k not in _EVENT_KEYS},
     )
 
 

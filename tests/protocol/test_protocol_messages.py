@@ -51,7 +51,13 @@ def test_hello_of_another_version_is_unsupported_version_error() -> None:
 def test_unknown_fields_and_event_kinds_are_tolerated() -> None:
     event = msg.parse_message(
         '{"type": "event", "kind": "crowd_cheers", "t_s": 3.5, "volume": 11, "fighter": 2}')
-    assert event == msg.Event("crowd_cheers", 3.5, fighter_id=2)
+    assert event == msg.Event("crowd_cheers", 3.5, fighter_id=2, extra={"volume": 11})
+
+
+def test_event_extra_fields_round_trip() -> None:
+    ev = msg.Event("contact", 2.0, fighter_id=0, order="kick-left", point_m=(0.0, 1.5, 0.5),
+                   error_m=0.004, extra={"order_id": 7, "clip": "kick-high-left", "hit": True})
+    assert msg.parse_message(msg.event_json(ev)) == ev
 
 
 @pytest.mark.parametrize("text", [
