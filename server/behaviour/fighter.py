@@ -1,0 +1,183 @@
+"""One fighter: the state machine of the paper's figure 11 and the clip it is playing.
+
+The fighter stands on the floor at ``root_m`` facing ``yaw_rad``. It plays one clip
+at a time (the guard loop, a step, a strike), placed in its root frame; changes of
+clip and of character cross-fade from the last pose shown, so nothing pops. It
+moves only by stepping, and turns only while stepping, so planted feet do not
+glide. Time is passed in (``now_s``); nothing here reads a clock or a socket.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from server.behaviour import locomotion
+from server.behaviour.clips import ClipLibrary, anchored, on_character, root_travel_m
+from server.behaviour.strike import StrikePlan
+from server.behaviour.tracking import HeadState
+from server.motion import quat, sampling
+from server.motion.characters import Character
+from server.motion.motion import Motion
+
+FADE_S = 0.2  # cross-fade between clips
+CHARACTER_FADE_S = 0.35  # cross-fade when the body changes
+
+
+class State(StrEnum):
+    GUARD = "guard"
+    MOVING = "moving"
+    STRIKING = "striking"
+    RETRACTING = "retracting"
+    HOLDING = "holding"
+
+
+@dataclass
+class _Playing:
+    kind: str  # guard | step | strike
+    motion: Motion  # on the current character, in the root frame at ``origin_m``/``yaw0``
+    start_s: float
+    origin_m: NDArray[np.float64]
+    yaw0_rad: float
+    yaw1_rad: float
+    plan: StrikePlan | None = None
+    contact_done: bool = False
+
+    def t(self, now_s: float) -> float:
+        return now_s - self.start_s
+
+    def done(self, now_s: float) -> bool:
+        return self.kind != "guard" and self.t(now_s) >= self.motion.duration_s - self.motion.frame_time_s
+
+    def yaw(self, now_s: float) -> float:
+        u = float(sampling.smoothstep(self.t(now_s) / max(self.motion.duration_s, 1e-6)))
+        return self.yaw0_rad + u * locomotion.wrap_rad(self.yaw1_rad - self.yaw0_rad)
+
+
+class Fighter:
+    """A fighter's behaviour and pose; ``update`` then ``pose`` once per tick."""
+
+    def __init__(
+        self, fighter_id: int, character: Character, library: ClipLibrary,
+        now_s: float, head_m: NDArray[np.float64] | None,
+    ) -> None:
+        self.id = fighter_id
+        self.library = library
+        self.character = character
+        self.generation = 0
+        self.root_m, self.yaw_rad = locomotion.start_pose(head_m)
+        self.state = State.GUARD
+        self._cache: dict[tuple[str, str], Motion] = {}
+        self._fade: tuple[sampling.Pose, float, float] | None = None
+        self._last_pose: sampling.Pose | None = None
+        self.playing = self._start("guard", now_s, self.yaw_rad, fade=False)
+
+    # -- clips -------------------------------------------------------------------
+
+    def clip_motion(self, name: str) -> Motion:
+        key = (name, self.character.name)
+        if key not in self._cache:
+            clip = self.library.clips[name].motion
+            self._cache[key] = on_character(anchored(clip), self.library.actor, self.character)
+        return self._cache[key]
+
+    def _start(self, name: str, now_s: float, yaw1: float, *, fade: bool = True) -> _Playing:
+        kind = "guard" if name == "guard" else "step"
+        if fade:
+            self._fade_from_last(now_s, FADE_S)
+        return _Playing(kind, self.clip_motion(name), now_s, self.root_m.copy(), self.yaw_rad, yaw1)
+
+    def _fade_from_last(self, now_s: float, duration_s: float) -> None:
+        if self._last_pose is not None:
+            self._fade = (self._last_pose, now_s, duration_s)
+
+    # -- behaviour ---------------------------------------------------------------
+
+    def update(self, now_s: float, head: HeadState) -> list[str]:
+        """Advance the state machine; returns what happened (``"contact"``, ``"strike_end"``)."""
+        happened: list[str] = []
+        p = self.playing
+        if p.kind == "strike" and p.plan is not None and not p.contact_done:
+            if p.t(now_s) >= p.plan.contact_frame * p.motion.frame_time_s:
+                p.contact_done = True
+                self.state = State.RETRACTING
+                happened.append("contact")
+        if p.done(now_s):
+            self._finish(now_s)
+            if p.kind == "strike":
+                happened.append("strike_end")
+        if self.playing.kind == "guard":
+            self._locomote(now_s, head)
+        return happened
+
+    def _finish(self, now_s: float) -> None:
+        p = self.playing
+        if p.kind == "step":
+            self.root_m = p.origin_m + quat.apply(quat.yaw_rotation(p.yaw0_rad), root_travel_m(p.motion))
+        self.yaw_rad = locomotion.wrap_rad(p.yaw(now_s) if p.kind == "step" else self.yaw_rad)
+        self.playing = self._start("guard", now_s, self.yaw_rad)
+        self.state = State.GUARD
+
+    def _locomote(self, now_s: float, head: HeadState) -> None:
+        if head.tracking != "ok" or head.pos_m is None:
+            lost_for = now_s - head.last_s if head.last_s is not None else np.inf
+            self.state = State.HOLDING if lost_for < 2.0 + 0.5 else State.GUARD
+            return
+        choice = locomotion.choose_step(self.root_m, self.yaw_rad, head.pos_m, self.character.height_m)
+        if choice.step is not None:
+            self.playing = self._start(choice.step, now_s, choice.yaw_rad)
+            self.state = State.MOVING
+        else:
+            self.state = State.GUARD
+
+    def can_strike(self) -> str | None:
+        """None if a strike may start now, else the reason it may not."""
+        if self.state in (State.STRIKING, State.RETRACTING):
+            return "a strike is already running"
+        return None
+
+    def start_strike(self, plan: StrikePlan, now_s: float) -> None:
+        """Play an adapted strike from here (the plan is in the current root frame)."""
+        self._fade_from_last(now_s, plan.blend_in_s)
+        self.playing = _Playing("strike", plan.motion, now_s, self.root_m.copy(), self.yaw_rad, self.yaw_rad, plan)
+        self.state = State.STRIKING
+
+    def set_character(self, character: Character, now_s: float) -> None:
+        """Change body at once; the pose cross-fades so the switch does not pop."""
+        self._fade_from_last(now_s, CHARACTER_FADE_S)
+        self.character = character
+        self.generation = (self.generation + 1) % 65536
+        p = self.playing
+        if p.kind == "strike" and p.plan is not None:
+            retarget = on_character(p.motion, self.library.actor, character)
+            self.playing = _Playing("strike", retarget, p.start_s, p.origin_m, p.yaw0_rad, p.yaw1_rad, p.plan, p.contact_done)
+        else:
+            name = "guard" if p.kind == "guard" else self._clip_name_of(p)
+            self.playing = _Playing(p.kind, self.clip_motion(name), p.start_s, p.origin_m, p.yaw0_rad, p.yaw1_rad)
+
+    def _clip_name_of(self, p: _Playing) -> str:
+        return next(k[0] for k, m in self._cache.items() if m is p.motion)
+
+    # -- pose --------------------------------------------------------------------
+
+    def pose(self, now_s: float) -> sampling.Pose:
+        """World pose now: root position ``(3,)`` m and local rotations ``(J, 4)`` (root: world)."""
+        p = self.playing
+        root, lrot = sampling.at_time(p.motion, p.t(now_s), loop=p.kind == "guard")
+        r = quat.yaw_rotation(p.yaw(now_s))
+        lrot = lrot.copy()
+        lrot[0] = quat.mul(r, lrot[0])
+        world = p.origin_m + quat.apply(r if p.kind != "step" else quat.yaw_rotation(p.yaw0_rad), root * [1, 0, 1])
+        world[1] = root[1]
+        pose: sampling.Pose = (world, lrot)
+        if self._fade is not None:
+            start, t0, dur = self._fade
+            w = float(sampling.smoothstep((now_s - t0) / dur))
+            pose = sampling.blend(start, pose, w)
+            if w >= 1.0:
+                self._fade = None
+        self._last_pose = pose
+        return pose

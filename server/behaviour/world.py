@@ -1,0 +1,230 @@
+"""The simulation: the tracked head, the fighters, orders and strikes, one tick at a time.
+
+No sockets and no clock: the app passes ``now_s`` and feeds samples and commands in;
+each ``tick`` returns the frame to stream and the events that happened. Strike
+planning (search + adaptation) runs on a ``submit`` callable the app provides (a
+worker thread), so a slow plan never holds the tick; the plan starts on the first
+tick after it is ready.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from protocol import frame as wire
+from protocol.messages import Event
+from server.behaviour.clips import ClipLibrary
+from server.behaviour.fighter import Fighter, State
+from server.behaviour.strike import StrikePlan, plan_strike
+from server.behaviour.tracking import HeadTracker
+from server.config import Config
+from server.input.samples import PoseSample
+from server.motion import kinematics, quat
+from server.motion.characters import Character
+
+HIT_RADIUS_M = 0.12  # the strike point within this of the real head at contact: a hit
+ORDERS = ("kick-left", "kick-right", "punch-left", "punch-right")
+_STATE_CODE = {
+    State.GUARD: wire.FighterState.GUARD,
+    State.MOVING: wire.FighterState.MOVING,
+    State.STRIKING: wire.FighterState.STRIKING,
+    State.RETRACTING: wire.FighterState.RETRACTING,
+    State.HOLDING: wire.FighterState.HOLDING,
+}
+Submit = Callable[[Callable[[], StrikePlan]], "Future[StrikePlan]"]
+
+
+@dataclass(frozen=True)
+class Answer:
+    """The reply to an order or a character change."""
+
+    accepted: bool
+    order_id: int | None = None
+    reason: str | None = None
+
+
+@dataclass
+class _Pending:
+    order_id: int
+    order: str
+    target_m: NDArray[np.float64]
+    future: Future[StrikePlan]
+    ordered_s: float
+
+
+@dataclass
+class TickOutput:
+    frame: wire.Frame
+    events: list[Event] = field(default_factory=list)
+    skeleton_changed: list[int] = field(default_factory=list)
+
+
+class World:
+    def __init__(
+        self, cfg: Config, library: ClipLibrary, characters: dict[str, Character],
+        submit: Submit, now_s: float = 0.0,
+    ) -> None:
+        self.cfg = cfg
+        self.library = library
+        self.characters = characters
+        self.submit = submit
+        self.tracker = HeadTracker(cfg.tracking)
+        self.fighters = {
+            f.id: Fighter(f.id, self._character(f.character), library, now_s, None) for f in cfg.fighters
+        }
+        self.target_m: NDArray[np.float64] | None = None
+        self.frame_id = 0
+        self._order_ids = itertools.count(1)
+        self._pending: dict[int, _Pending] = {}
+        self._striking: dict[int, tuple[int, NDArray[np.float64]]] = {}
+        self._events: list[Event] = []
+        self._skeleton_changed: list[int] = []
+        self._was_lost = True
+        self.last_strike: dict[str, Any] | None = None
+
+    def _character(self, name: str) -> Character:
+        if name not in self.characters:
+            raise ValueError(f"unknown character {name!r}; known: {sorted(self.characters)}")
+        return self.characters[name]
+
+    # -- input -------------------------------------------------------------------
+
+    def offer_sample(self, sample: PoseSample) -> bool:
+        return self.tracker.offer(sample)
+
+    def order(self, order: str, now_s: float, fighter_id: int | None = None) -> Answer:
+        """A supervisor's order: accepted (the head is frozen as the target) or refused."""
+        fid = self._fighter_id(fighter_id)
+        reason = self._refusal(order, fid, now_s)
+        if reason is not None:
+            self._events.append(Event("order_refused", now_s, fighter_id=fid, order=order, reason=reason))
+            return Answer(False, reason=reason)
+        assert self.tracker.pos_m is not None
+        oid = next(self._order_ids)
+        target = np.array(self.tracker.pos_m)
+        self.target_m = target
+        fighter = self.fighters[fid]
+        target_root = quat.apply(quat.inv(quat.yaw_rotation(fighter.yaw_rad)), target - fighter.root_m)
+        character = fighter.character
+        job = self.submit(lambda: plan_strike(self.library, order, target_root, character))
+        self._pending[fid] = _Pending(oid, order, target, job, now_s)
+        return Answer(True, order_id=oid)
+
+    def _fighter_id(self, fighter_id: int | None) -> int:
+        return next(iter(self.fighters)) if fighter_id is None else fighter_id
+
+    def _refusal(self, order: str, fid: int, now_s: float) -> str | None:
+        if order not in ORDERS:
+            return f"unknown order {order!r}; expected one of {', '.join(ORDERS)}"
+        if fid not in self.fighters:
+            return f"no fighter {fid}"
+        if fid in self._pending:
+            return "a strike is being prepared"
+        if self.tracker.is_lost(now_s):
+            return "tracking lost: no target"
+        return self.fighters[fid].can_strike()
+
+    def set_character(self, name: str, now_s: float, fighter_id: int | None = None) -> Answer:
+        fid = self._fighter_id(fighter_id)
+        if fid not in self.fighters:
+            return Answer(False, reason=f"no fighter {fid}")
+        if name not in self.characters:
+            return Answer(False, reason=f"unknown character {name!r}; known: {', '.join(sorted(self.characters))}")
+        self.fighters[fid].set_character(self.characters[name], now_s)
+        self._skeleton_changed.append(fid)
+        self._events.append(Event("character_changed", now_s, fighter_id=fid, extra={"character": name}))
+        return Answer(True)
+
+    # -- tick --------------------------------------------------------------------
+
+    def tick(self, now_s: float) -> TickOutput:
+        head = self.tracker.state(now_s)
+        self._tracking_events(now_s, head.tracking == "lost")
+        for fid, fighter in self.fighters.items():
+            self._start_ready_strike(fid, fighter, now_s)
+            for what in fighter.update(now_s, head):
+                self._strike_event(fid, fighter, what, now_s)
+        out = TickOutput(self._frame(now_s), self._events, self._skeleton_changed)
+        self._events, self._skeleton_changed = [], []
+        self.frame_id = (self.frame_id + 1) % (1 << 32)
+        return out
+
+    def _tracking_events(self, now_s: float, lost: bool) -> None:
+        if lost != self._was_lost:
+            self._events.append(Event("tracking_lost" if lost else "tracking_ok", now_s))
+            self._was_lost = lost
+
+    def _start_ready_strike(self, fid: int, fighter: Fighter, now_s: float) -> None:
+        pending = self._pending.get(fid)
+        if pending is None or not pending.future.done() or fighter.state == State.MOVING:
+            return  # a step finishes first: strikes start from planted feet
+        del self._pending[fid]
+        try:
+            plan = pending.future.result()
+        except Exception as exc:  # a failed plan is one refused order, not a dead tick
+            self._events.append(Event("order_refused", now_s, fighter_id=fid, order=pending.order,
+                                      reason=f"planning failed: {exc}", extra={"order_id": pending.order_id}))
+            return
+        fighter.start_strike(plan, now_s)
+        self._striking[fid] = (pending.order_id, pending.target_m)
+        self._events.append(Event(
+            "strike_started", now_s, fighter_id=fid, order=plan.order, target_m=tuple(pending.target_m),
+            extra={"order_id": pending.order_id, "clip": plan.clip, "search_ms": plan.search_ms,
+                   "adapt_ms": plan.adapt_ms, "reachable": plan.reachable,
+                   "latency_ms": (now_s - pending.ordered_s) * 1e3},
+        ))
+
+    def _strike_event(self, fid: int, fighter: Fighter, what: str, now_s: float) -> None:
+        order_id, target = self._striking.get(fid, (None, None))
+        if what == "strike_end":
+            self._striking.pop(fid, None)
+            self._events.append(Event("strike_ended", now_s, fighter_id=fid, extra={"order_id": order_id}))
+            return
+        plan = fighter.playing.plan
+        assert plan is not None and target is not None
+        point = self._joint_world(fighter, plan.effector_joint, now_s)
+        error = float(np.linalg.norm(point - target))
+        head = self.tracker.pos_m
+        head_error = float(np.linalg.norm(point - head)) if head is not None else None
+        hit = head_error is not None and head_error <= HIT_RADIUS_M
+        self.last_strike = {
+            "order_id": order_id, "order": plan.order, "clip": plan.clip, "search_ms": plan.search_ms,
+            "error_m": error, "head_error_m": head_error, "hit": hit, "t_s": now_s,
+        }
+        self._events.append(Event(
+            "contact", now_s, fighter_id=fid, order=plan.order, point_m=tuple(point), error_m=error,
+            extra={"order_id": order_id, "clip": plan.clip, "head_error_m": head_error, "hit": hit,
+                   "head_m": None if head is None else list(map(float, head))},
+        ))
+
+    def _joint_world(self, fighter: Fighter, joint: str, now_s: float) -> NDArray[np.float64]:
+        root, lrot = fighter.pose(now_s)
+        skel = fighter.character.skeleton
+        lpos = skel.offsets_m.copy()
+        lpos[0] = root
+        _, gpos = kinematics.forward(skel, lrot, lpos)
+        return np.asarray(gpos[skel.index(joint)])
+
+    def _frame(self, now_s: float) -> wire.Frame:
+        head = self.tracker.state(now_s)
+        fighters = tuple(
+            wire.FighterFrame(fid, _STATE_CODE[f.state], f.generation, *f.pose(now_s))
+            for fid, f in self.fighters.items()
+        )
+        return wire.Frame(
+            self.frame_id, now_s,
+            tracking=wire.TrackingStatus.OK if head.tracking == "ok" else wire.TrackingStatus.LOST,
+            head_valid=head.pos_m is not None,
+            head_position_m=head.pos_m if head.pos_m is not None else np.zeros(3),
+            head_rotation=head.quat if head.quat is not None else quat.identity(),
+            target_valid=self.target_m is not None,
+            target_position_m=self.target_m if self.target_m is not None else np.zeros(3),
+            fighters=fighters,
+        )

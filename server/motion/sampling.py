@@ -1,0 +1,48 @@
+"""Poses at any time: interpolation between frames, looping, and cross-fades.
+
+A pose here is ``(root_pos_m (..., 3), lrot (..., J, 4))``: the root's world position
+and every joint's local rotation (the root's is its world rotation), as the stream
+carries it. Non-root joints keep their rest offsets.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from server.motion import quat
+from server.motion.motion import Motion
+
+Pose = tuple[NDArray[np.float64], NDArray[np.float64]]
+
+
+def at_frame(motion: Motion, frame: float) -> Pose:
+    """The pose at fractional ``frame`` (clamped to the clip), interpolated linearly/slerp."""
+    f = float(np.clip(frame, 0.0, motion.n_frames - 1))
+    i = min(int(f), motion.n_frames - 2) if motion.n_frames > 1 else 0
+    a = f - i
+    if motion.n_frames == 1 or a == 0.0:
+        return motion.root_pos_m[i].copy(), motion.lrot[i].copy()
+    root = (1.0 - a) * motion.root_pos_m[i] + a * motion.root_pos_m[i + 1]
+    return root, quat.slerp(motion.lrot[i], motion.lrot[i + 1], np.full(motion.skeleton.n_joints, a))
+
+
+def at_time(motion: Motion, t_s: float, *, loop: bool = False) -> Pose:
+    """The pose ``t_s`` seconds into the clip; a looping clip wraps (its last frame = its first)."""
+    frame = t_s / motion.frame_time_s
+    if loop and motion.n_frames > 1:
+        frame = float(np.mod(frame, motion.n_frames - 1))
+    return at_frame(motion, frame)
+
+
+def smoothstep(x: NDArray[np.float64] | float) -> NDArray[np.float64]:
+    """0 to 1 with zero slope at both ends (C1), for blend weights."""
+    x = np.clip(np.asarray(x, dtype=np.float64), 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def blend(a: Pose, b: Pose, weight_b: float) -> Pose:
+    """``a`` cross-faded towards ``b`` by ``weight_b`` in [0, 1] (per joint slerp)."""
+    w = float(np.clip(weight_b, 0.0, 1.0))
+    root = (1.0 - w) * a[0] + w * b[0]
+    return root, quat.slerp(a[1], b[1], np.full(a[1].shape[:-1], w))
