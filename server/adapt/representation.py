@@ -1,0 +1,106 @@
+"""The morphology-independent pose (paper eq. 7; Kulpa, Multon & Arnaldi 2005).
+
+A ``Rep`` holds, for any leading axes (frames, characters...):
+
+- ``root_n``: the Hips position over the leg length (thigh + shin);
+- ``spine_n``: the spine Hips -> Neck as the control points of a spline, in the
+  pelvis frame, over the spine length, with their arc parameters ``spine_u``;
+- ``limb_l``, ``limb_alpha``: each limb's root -> end vector in its frame (the
+  clavicle for arms, the pelvis for legs) over the limb length, and its swivel;
+- ``rot``: every segment's orientation in the world. On our topology the rest
+  directions are shared by all characters, so an orientation is already
+  dimensionless: it carries the clavicles, hips, hands, feet and head (each a
+  unit direction times its bone, eq. 7's X/size(X)) and the twists that
+  positions alone cannot give.
+
+Nothing here is in metres: ``decode`` multiplies by a character's lengths.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from server.adapt import body as bd
+from server.adapt import limb, spline, vec
+from server.adapt.body import Body
+
+Array = NDArray[np.float64]
+N_SPINE = len(bd.SPINE)
+
+
+@dataclass(frozen=True, eq=False)
+class Rep:
+    """Dimensionless poses, leading shape ``S`` (see the module docstring).
+
+    Attributes:
+        root_n: ``(*S, 3)``.
+        rot: ``(*S, J, 4)`` world orientations, quaternions x,y,z,w.
+        spine_n: ``(*S, 5, 3)`` spine control points in the pelvis frame.
+        spine_u: ``(..., 5)`` their arc parameters (broadcast against ``S``).
+        limb_l: ``(*S, 4, 3)`` la, ra, ll, rl, each in its limb frame, length <= 1.
+        limb_alpha: ``(*S, 4)`` swivel angles, radians.
+    """
+
+    root_n: Array
+    rot: Array
+    spine_n: Array
+    spine_u: Array
+    limb_l: Array
+    limb_alpha: Array
+
+    def __post_init__(self) -> None:
+        for name in ("root_n", "rot", "spine_n", "spine_u", "limb_l", "limb_alpha"):
+            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=np.float64))
+        s = self.root_n.shape[:-1]
+        want = {
+            "root_n": (*s, 3),
+            "rot": (*s, bd.J, 4),
+            "spine_n": (*s, N_SPINE, 3),
+            "limb_l": (*s, 4, 3),
+            "limb_alpha": (*s, 4),
+        }
+        for name, shape in want.items():
+            if getattr(self, name).shape != shape:
+                raise ValueError(f"{name} has shape {getattr(self, name).shape}, expected {shape}")
+        if self.spine_u.shape[-1:] != (N_SPINE,):
+            raise ValueError(f"spine_u has shape {self.spine_u.shape}, expected (..., {N_SPINE})")
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.root_n.shape[:-1]
+
+    def take(self, index: NDArray[np.int64] | int | slice) -> Rep:
+        """The poses at ``index`` along the first leading axis (frames, usually)."""
+        u = self.spine_u if self.spine_u.ndim == 1 else self.spine_u[index]
+        return Rep(self.root_n[index], self.rot[index], self.spine_n[index], u,
+                   self.limb_l[index], self.limb_alpha[index])
+
+
+def limb_frames(grot: Array) -> Array:
+    """``(..., 4, 4)`` world orientation of each limb's frame."""
+    return grot[..., bd.LIMB_FRAME, :]
+
+
+def swivel_refs(frame_rot: Array) -> Array:
+    """``(..., 4, 3)`` the swivel reference a_i of each limb, in the world."""
+    return vec.rotate(frame_rot, bd.SWIVEL_REF)
+
+
+def encode(gpos_m: Array, grot: Array, body: Body) -> Rep:
+    """The representation of humanoid poses (world positions and orientations, as
+    ``kinematics.forward`` gives them, ``(..., J, 3)`` and ``(..., J, 4)``) of a
+    body broadcastable against their leading axes."""
+    leg = body.leg_m()[..., None]
+    root = gpos_m[..., 0, :]
+    hips_rot = grot[..., 0:1, :]
+    spine_len = np.sum(body.spine_m(), axis=-1)[..., None, None]
+    spine = vec.unrotate(hips_rot, gpos_m[..., bd.SPINE, :] - root[..., None, :]) / spine_len
+    a_m, b_m = body.limb_m()
+    frames = limb_frames(grot)
+    p, m, d = (gpos_m[..., ix, :] for ix in (bd.LIMB_ROOT, bd.LIMB_MID, bd.LIMB_END))
+    l_vec = vec.unrotate(frames, d - p) / (a_m + b_m)[..., None]
+    alpha = limb.swivel_angle(p, m, d, swivel_refs(frames))
+    return Rep(root / leg, grot, spine, spline.knots(body.spine_m()), l_vec, alpha)
