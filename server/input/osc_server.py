@@ -21,6 +21,7 @@ from __future__ import annotations
 import asyncio
 import ipaddress
 import logging
+import struct
 import time
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any
@@ -44,6 +45,10 @@ DEFAULT_COMMAND_NETWORKS = ("127.0.0.0/8", "::1/128")
 MAX_DATAGRAM = 8192
 MAX_ADDRESS = 256
 MAX_CACHED_ADDRESSES = 256
+MAX_BUNDLE_DEPTH = 4
+_BUNDLE = b"#bundle\0"
+_BUNDLE_HEADER = 16  # "#bundle\0" and the 8-byte timetag
+_I32 = struct.Struct(">i")
 _SUPPORTED_TAGS = frozenset(b"ihfdsbrmtTFN[]")
 
 Network = ipaddress.IPv4Network | ipaddress.IPv6Network
@@ -52,13 +57,22 @@ Network = ipaddress.IPv4Network | ipaddress.IPv6Network
 def precheck(data: bytes) -> str | None:
     """A reject reason for datagrams we refuse before python-osc decodes them, else None.
 
-    Cheap (C-speed bytes searches): size, an address NUL within MAX_ADDRESS bytes, and for
-    plain messages type tags python-osc knows (it logs a WARNING per unknown tag otherwise).
+    python-osc loops forever on a bundle element with a negative size, recurses without
+    limit on nested bundles, logs a WARNING per unknown type tag or non-message bundle
+    element, and scans strings byte by byte in Python. So we check the structure first with
+    C-speed bytes operations: size, element sizes, nesting depth, an address NUL within
+    MAX_ADDRESS bytes and known type tags. Anything else is left to python-osc.
     """
     if len(data) > MAX_DATAGRAM:
         return "oversize"
-    if data[:1] != b"/":
-        return None  # bundles and garbage: python-osc decides
+    if data.startswith(_BUNDLE):
+        return _bundle_problem(data, 1)
+    if data[:1] == b"/":
+        return _message_problem(data)
+    return None  # garbage: python-osc's ParseError, counted by the protocol
+
+
+def _message_problem(data: bytes) -> str | None:
     end = data.find(b"\0", 0, MAX_ADDRESS)
     if end < 0:
         return "garbage"
@@ -68,6 +82,30 @@ def precheck(data: bytes) -> str | None:
     tag_end = data.find(b"\0", start)
     tags = data[start + 1 : tag_end if tag_end >= 0 else len(data)]
     return None if _SUPPORTED_TAGS.issuperset(tags) else "unsupported-type-tag"
+
+
+def _bundle_problem(data: bytes, depth: int) -> str | None:
+    if depth > MAX_BUNDLE_DEPTH or len(data) < _BUNDLE_HEADER:
+        return "garbage"
+    index = _BUNDLE_HEADER
+    while index < len(data):
+        if index + 4 > len(data):
+            return "garbage"
+        (size,) = _I32.unpack_from(data, index)
+        index += 4
+        if size <= 0 or size % 4 or index + size > len(data):
+            return "garbage"
+        element = data[index : index + size]
+        index += size
+        if element.startswith(_BUNDLE):
+            problem = _bundle_problem(element, depth + 1)
+        elif element[:1] == b"/":
+            problem = _message_problem(element)
+        else:
+            problem = "garbage"
+        if problem is not None:
+            return problem
+    return None
 
 
 class _Protocol(AsyncIOOSCUDPServer._OSCProtocolFactory):
@@ -100,6 +138,8 @@ class _Protocol(AsyncIOOSCUDPServer._OSCProtocolFactory):
         except Exception as exc:  # python-osc raises more than its ParseError on garbage
             edge.reject("garbage", exc)
             return
+        if not packet.messages:
+            edge.reject("empty-bundle", "bundle without messages")
         for timed in packet.messages:
             for handler in self._handlers_for(timed.message.address):
                 try:
