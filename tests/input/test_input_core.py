@@ -27,7 +27,7 @@ from server.input.samples import (
 
 def test_pose_sample_copies_and_freezes_arrays() -> None:
     pos = np.array([1.0, 2.0, 3.0])
-    sample = PoseSample("head", 1.5, pos, [0, 0, 0, 1], "osc")
+    sample = PoseSample("head", 1.5, pos, np.array([0.0, 0, 0, 1]), "osc")
     pos[0] = 99.0
     assert sample.pos_m.tolist() == [1.0, 2.0, 3.0]
     assert sample.quat.dtype == np.float64
@@ -47,7 +47,7 @@ def test_pose_sample_rejects_wrong_shapes(pos: list[float], quat: list[float]) -
 def test_markers_sample_shapes_must_agree() -> None:
     ok = MarkersSample(0.0, np.zeros((2, 3)), np.array([1, 2]), np.ones(2), "dtrack")
     assert ok.ids.dtype == np.int64
-    empty = MarkersSample(0.0, np.zeros((0, 3)), np.zeros(0), np.zeros(0), "dtrack")
+    empty = MarkersSample(0.0, np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros(0), "dtrack")
     assert empty.pos_m.shape == (0, 3)
     with pytest.raises(ValueError, match="ids"):
         MarkersSample(0.0, np.zeros((2, 3)), np.array([1]), np.ones(2), "dtrack")

@@ -294,7 +294,7 @@ def test_failing_callback_is_counted_not_raised() -> None:
 
 def test_bundle_with_future_timetag_is_handled_at_once() -> None:
     edge = Edge()
-    bundle = OscBundleBuilder(time.time() + 3600)  # an hour ahead: python-osc would sleep
+    bundle = OscBundleBuilder(time.time() + 3600)  # type: ignore[arg-type]  # an hour ahead: python-osc would sleep
     for body in ("head", "hand"):
         builder = OscMessageBuilder("/tracker/" + body + "/pose")
         for v in (0.1, 1.6, 0.2, 0.0, 0.0, 0.0, 1.0):
