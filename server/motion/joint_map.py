@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from server.motion import kinematics
+from server.motion import humanoid, kinematics
 from server.motion.skeleton import Skeleton
 
 CENTRAL_ROLES = ("hips", "spine", "chest", "neck", "head")
@@ -247,7 +247,8 @@ def height_from_pose_m(
     straightened, so a crouched fighting stance still gives the standing height.
     """
     p = _pose(skeleton, positions).reshape(-1, skeleton.n_joints, 3)
-    ankle_y = p[:, jm.sided("ankle"), 1].min(axis=-1) - floor_m
+    # floor_m is the lowest foot joint, which stands a toe joint's height above the sole.
+    ankle_y = p[:, jm.sided("ankle"), 1].min(axis=-1) - floor_m + humanoid.TOE_BASE_HEIGHT_M
     trunk = p[:, jm["head"], 1] - p[:, jm.sided("hip"), 1].mean(axis=-1)
     head_joint = np.median(ankle_y) + leg_length_m(skeleton, jm) + np.percentile(trunk, 95)
     return float(head_joint / HEAD_JOINT_FRACTION)
