@@ -1,5 +1,79 @@
-"""Subcommands of this package (none yet)."""
+"""`sparring serve`: the real-time server."""
 
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import logging
+
+from server import app, config
+from server.behaviour.clips import builtin_library
 from server.cli import Command
+from server.motion import characters
 
-COMMANDS: list[Command] = []
+logger = logging.getLogger(__name__)
+
+
+def _configure(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", help="a TOML configuration file")
+    p.add_argument("--host", help="address to bind (default 127.0.0.1)")
+    p.add_argument("--http-port", type=int, help="HTTP and WebSocket port (default 8000)")
+    p.add_argument("--osc-port", type=int, help="OSC UDP port (default 9000; 0 turns OSC off)")
+    p.add_argument("--dtrack-port", type=int, help="DTrack UDP port (default 5000; 0 turns it off)")
+    p.add_argument(
+        "--vrpn", action="append", metavar="DEVICE@tcp://HOST:PORT", help="a VRPN tracker"
+    )
+    p.add_argument("--rate-hz", type=float, help="simulation and stream rate (default 60)")
+    p.add_argument("--token", help="supervisor token (default: $SPARRING_TOKEN or generated)")
+    p.add_argument(
+        "--replay",
+        dest="replay",
+        action="store_true",
+        default=None,
+        help="run the built-in simulated user (default: only with no tracker configured)",
+    )
+    p.add_argument("--no-replay", dest="replay", action="store_false")
+
+
+def load_config(args: argparse.Namespace) -> config.Config:
+    overrides = {
+        "host": args.host,
+        "http_port": args.http_port,
+        "osc_port": args.osc_port,
+        "dtrack_port": args.dtrack_port,
+        "rate_hz": args.rate_hz,
+        "token": args.token,
+        "replay": args.replay,
+        "vrpn": tuple(args.vrpn) if args.vrpn else None,
+    }
+    return config.load(args.config, overrides)
+
+
+def _announce(cfg: config.Config, running: app.Running) -> None:
+    base = f"http://{cfg.host}:{running.http_port}"
+    print(f"Sparring is running at {running.server.cfg.rate_hz:g} Hz", flush=True)
+    print(f"  viewer:     {base}/", flush=True)
+    print(f"  supervisor: {base}/supervisor?token={running.server.token}", flush=True)
+    if running.server.osc_port:
+        print(f"  OSC in:     udp {cfg.host}:{running.server.osc_port}", flush=True)
+    if running.server.dtrack_port:
+        print(f"  DTrack in:  udp {cfg.host}:{running.server.dtrack_port}", flush=True)
+    if cfg.replay_enabled:
+        print("  simulated user: on (--no-replay to turn it off)", flush=True)
+
+
+def _run(args: argparse.Namespace) -> int:
+    cfg = load_config(args)
+    if cfg.host not in ("127.0.0.1", "localhost", "::1") and cfg.token is None:
+        logger.warning(
+            "binding %s with a generated token: share the supervisor URL with care", cfg.host
+        )
+    chars = characters.library()
+    library = builtin_library()
+    with contextlib.suppress(KeyboardInterrupt):
+        asyncio.run(app.run(cfg, library, chars, on_ready=lambda r: _announce(cfg, r)))
+    return 0
+
+
+COMMANDS = [Command(("serve",), "run the real-time server", _configure, _run)]

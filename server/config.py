@@ -26,7 +26,7 @@ class ConfigError(ValueError):
 @dataclass(frozen=True)
 class TrackingConfig:
     head_body: str = "head"  # OSC body name (/tracker/<body>/pose) of the user's head
-    dtrack_head_id: int = 1  # DTrack 6d body id of the head (DTrack ids start at 1)
+    dtrack_head_id: int = 0  # DTrack 6d body id of the head (ids count from 0 on the wire)
     calibration: str = "identity"  # "identity" or "dtrack-room" (Z up, mm)
     osc_quat_order: str = "xyzw"  # "wxyz" for bridges that send w first
     lost_after_s: float = 0.5  # no head frame for this long: tracking lost
@@ -179,7 +179,9 @@ def load(
     merged.update({k: v for k, v in (overrides or {}).items() if v is not None})
     source = str(path) if path else "configuration"
     if "fighters" in merged:
-        merged["fighters"] = [_build(FighterConfig, f, source, "fighters.") for f in merged["fighters"]]
+        merged["fighters"] = [
+            _build(FighterConfig, f, source, "fighters.") for f in merged["fighters"]
+        ]
     if "walls" in merged:
         merged["walls"] = [_build(WallConfig, w, source, "walls.") for w in merged["walls"]]
     fighters = merged.pop("fighters", None)

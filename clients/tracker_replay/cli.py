@@ -40,9 +40,7 @@ def pose_source(args: argparse.Namespace) -> tuple[sender.PoseAt, float | None]:
 def encoder(args: argparse.Namespace) -> sender.Encoder:
     if args.format == "osc":
         return sender.osc_pose_datagram(args.body)
-    from server.input import dtrack
-
-    return dtrack.pose_encoder(args.dtrack_id)
+    return sender.dtrack_pose_datagram(args.dtrack_id)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -58,10 +56,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     port = args.port or (9000 if args.format == "osc" else 5000)
     duration = args.duration_s if args.duration_s is not None else natural
-    logger.info("sending %s head frames to %s:%d at %g Hz", args.format, args.host, port, args.rate_hz)
+    logger.info(
+        "sending %s head frames to %s:%d at %g Hz", args.format, args.host, port, args.rate_hz
+    )
     try:
         stats = asyncio.run(
-            sender.send_track(args.host, port, pose_at, encoder(args), rate_hz=args.rate_hz, duration_s=duration)
+            sender.send_track(
+                args.host, port, pose_at, encoder(args), rate_hz=args.rate_hz, duration_s=duration
+            )
         )
     except KeyboardInterrupt:
         return 0

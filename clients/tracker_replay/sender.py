@@ -26,7 +26,9 @@ def osc_pose_datagram(body: str) -> Encoder:
     """An encoder of ``/tracker/<body>/pose x y z qx qy qz qw`` messages (floats)."""
     address = f"/tracker/{body}/pose"
 
-    def encode(_frame: int, _t_s: float, pos_m: NDArray[np.float64], q: NDArray[np.float64]) -> bytes:
+    def encode(
+        _frame: int, _t_s: float, pos_m: NDArray[np.float64], q: NDArray[np.float64]
+    ) -> bytes:
         builder = OscMessageBuilder(address=address)
         for v in (*pos_m, *q):
             builder.add_arg(float(v), OscMessageBuilder.ARG_TYPE_FLOAT)
@@ -81,3 +83,24 @@ async def send_track(
     finally:
         transport.close()
     return stats
+
+
+def dtrack_pose_datagram(body_id: int) -> Encoder:
+    """An encoder of DTrack ASCII frames (``fr``, ``ts``, one ``6d`` body) in a Z-up mm room.
+
+    World poses go back through the inverse of the server's ``dtrack-room`` calibration,
+    so the server's DTrack edge recovers them.
+    """
+    from scipy.spatial.transform import Rotation
+
+    from server.input import dtrack
+    from server.input.calibration import DTRACK_ROOM
+
+    c = DTRACK_ROOM.axes
+
+    def encode(frame: int, t_s: float, pos_m: NDArray[np.float64], q: NDArray[np.float64]) -> bytes:
+        pos_mm = c.T @ ((np.asarray(pos_m) - DTRACK_ROOM.offset_m) / DTRACK_ROOM.scale)
+        rot = c.T @ Rotation.from_quat(q).as_matrix() @ c
+        return dtrack.build_datagram(frame, bodies=[(body_id, 1.0, pos_mm, rot)], ts_s=t_s)
+
+    return encode

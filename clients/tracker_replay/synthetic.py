@@ -19,7 +19,9 @@ ROOM_HALF_M = 1.2  # the head stays within +-1.2 m of the room centre
 _PERIOD_S = 40.0  # the whole path repeats after this long
 
 
-def _smooth_pulse(t: NDArray[np.float64], period_s: float, at_s: float, width_s: float) -> NDArray[np.float64]:
+def _smooth_pulse(
+    t: NDArray[np.float64], period_s: float, at_s: float, width_s: float
+) -> NDArray[np.float64]:
     """0..1..0 bumps of ``width_s`` every ``period_s`` (C1-smooth raised cosine)."""
     phase = np.mod(t - at_s, period_s)
     inside = phase < width_s
@@ -48,7 +50,10 @@ def head_orientation(t_s: ArrayLike) -> NDArray[np.float64]:
     to_centre = np.arctan2(-pos[..., 0], -pos[..., 2] + 1e-9)
     yaw = to_centre + 0.5 * np.sin(2 * np.pi * t / 7.0)
     pitch = 0.1 * np.sin(2 * np.pi * t / 5.0)
-    return quat.mul(quat.yaw_rotation(yaw), quat.from_axis_angle(np.broadcast_to([1.0, 0, 0], (*t.shape, 3)), pitch))
+    return quat.mul(
+        quat.yaw_rotation(yaw),
+        quat.from_axis_angle(np.broadcast_to([1.0, 0, 0], (*t.shape, 3)), pitch),
+    )
 
 
 def head_pose(t_s: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

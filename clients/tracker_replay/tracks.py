@@ -65,7 +65,9 @@ def _rows_to_track(rows: list[tuple[int, list[float]]], path: Path) -> Track:
         raise ParseError(f"{path}:{rows[int(back[0]) + 1][0]}: t_s does not increase")
     norms = np.linalg.norm(data[:, 4:], axis=1)
     if np.any(np.abs(norms - 1) > 1e-3):
-        raise ParseError(f"{path}:{rows[int(np.argmax(np.abs(norms - 1) > 1e-3))][0]}: not a unit quaternion")
+        raise ParseError(
+            f"{path}:{rows[int(np.argmax(np.abs(norms - 1) > 1e-3))][0]}: not a unit quaternion"
+        )
     return Track(data[:, 0], data[:, 1:4], quat.normalize(data[:, 4:]))
 
 

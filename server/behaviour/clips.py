@@ -43,7 +43,9 @@ class ClipLibrary:
     clips: dict[str, ClipEntry]
 
     def __post_init__(self) -> None:
-        missing = {"guard", "step-forward", "step-back", "step-left", "step-right"} - set(self.clips)
+        missing = {"guard", "step-forward", "step-back", "step-left", "step-right"} - set(
+            self.clips
+        )
         if missing:
             raise ValueError(f"the motion library lacks {sorted(missing)}")
 

@@ -50,7 +50,10 @@ class _Playing:
         return now_s - self.start_s
 
     def done(self, now_s: float) -> bool:
-        return self.kind != "guard" and self.t(now_s) >= self.motion.duration_s - self.motion.frame_time_s
+        return (
+            self.kind != "guard"
+            and self.t(now_s) >= self.motion.duration_s - self.motion.frame_time_s
+        )
 
     def yaw(self, now_s: float) -> float:
         u = float(sampling.smoothstep(self.t(now_s) / max(self.motion.duration_s, 1e-6)))
@@ -61,8 +64,12 @@ class Fighter:
     """A fighter's behaviour and pose; ``update`` then ``pose`` once per tick."""
 
     def __init__(
-        self, fighter_id: int, character: Character, library: ClipLibrary,
-        now_s: float, head_m: NDArray[np.float64] | None,
+        self,
+        fighter_id: int,
+        character: Character,
+        library: ClipLibrary,
+        now_s: float,
+        head_m: NDArray[np.float64] | None,
     ) -> None:
         self.id = fighter_id
         self.library = library
@@ -100,11 +107,16 @@ class Fighter:
         """Advance the state machine; returns what happened (``"contact"``, ``"strike_end"``)."""
         happened: list[str] = []
         p = self.playing
-        if p.kind == "strike" and p.plan is not None and not p.contact_done:
-            if p.t(now_s) >= p.plan.contact_frame * p.motion.frame_time_s:
-                p.contact_done = True
-                self.state = State.RETRACTING
-                happened.append("contact")
+        contact_s = None if p.plan is None else p.plan.contact_frame * p.motion.frame_time_s
+        if (
+            p.kind == "strike"
+            and contact_s is not None
+            and not p.contact_done
+            and p.t(now_s) >= contact_s
+        ):
+            p.contact_done = True
+            self.state = State.RETRACTING
+            happened.append("contact")
         if p.done(now_s):
             self._finish(now_s)
             if p.kind == "strike":
@@ -116,7 +128,9 @@ class Fighter:
     def _finish(self, now_s: float) -> None:
         p = self.playing
         if p.kind == "step":
-            self.root_m = p.origin_m + quat.apply(quat.yaw_rotation(p.yaw0_rad), root_travel_m(p.motion))
+            self.root_m = p.origin_m + quat.apply(
+                quat.yaw_rotation(p.yaw0_rad), root_travel_m(p.motion)
+            )
         self.yaw_rad = locomotion.wrap_rad(p.yaw(now_s) if p.kind == "step" else self.yaw_rad)
         self.playing = self._start("guard", now_s, self.yaw_rad)
         self.state = State.GUARD
@@ -126,7 +140,9 @@ class Fighter:
             lost_for = now_s - head.last_s if head.last_s is not None else np.inf
             self.state = State.HOLDING if lost_for < 2.0 + 0.5 else State.GUARD
             return
-        choice = locomotion.choose_step(self.root_m, self.yaw_rad, head.pos_m, self.character.height_m)
+        choice = locomotion.choose_step(
+            self.root_m, self.yaw_rad, head.pos_m, self.character.height_m
+        )
         if choice.step is not None:
             self.playing = self._start(choice.step, now_s, choice.yaw_rad)
             self.state = State.MOVING
@@ -142,7 +158,9 @@ class Fighter:
     def start_strike(self, plan: StrikePlan, now_s: float) -> None:
         """Play an adapted strike from here (the plan is in the current root frame)."""
         self._fade_from_last(now_s, plan.blend_in_s)
-        self.playing = _Playing("strike", plan.motion, now_s, self.root_m.copy(), self.yaw_rad, self.yaw_rad, plan)
+        self.playing = _Playing(
+            "strike", plan.motion, now_s, self.root_m.copy(), self.yaw_rad, self.yaw_rad, plan
+        )
         self.state = State.STRIKING
 
     def set_character(self, character: Character, now_s: float) -> None:
@@ -153,10 +171,21 @@ class Fighter:
         p = self.playing
         if p.kind == "strike" and p.plan is not None:
             retarget = on_character(p.motion, self.library.actor, character)
-            self.playing = _Playing("strike", retarget, p.start_s, p.origin_m, p.yaw0_rad, p.yaw1_rad, p.plan, p.contact_done)
+            self.playing = _Playing(
+                "strike",
+                retarget,
+                p.start_s,
+                p.origin_m,
+                p.yaw0_rad,
+                p.yaw1_rad,
+                p.plan,
+                p.contact_done,
+            )
         else:
             name = "guard" if p.kind == "guard" else self._clip_name_of(p)
-            self.playing = _Playing(p.kind, self.clip_motion(name), p.start_s, p.origin_m, p.yaw0_rad, p.yaw1_rad)
+            self.playing = _Playing(
+                p.kind, self.clip_motion(name), p.start_s, p.origin_m, p.yaw0_rad, p.yaw1_rad
+            )
 
     def _clip_name_of(self, p: _Playing) -> str:
         return next(k[0] for k, m in self._cache.items() if m is p.motion)
@@ -170,7 +199,9 @@ class Fighter:
         r = quat.yaw_rotation(p.yaw(now_s))
         lrot = lrot.copy()
         lrot[0] = quat.mul(r, lrot[0])
-        world = p.origin_m + quat.apply(r if p.kind != "step" else quat.yaw_rotation(p.yaw0_rad), root * [1, 0, 1])
+        world = p.origin_m + quat.apply(
+            r if p.kind != "step" else quat.yaw_rotation(p.yaw0_rad), root * [1, 0, 1]
+        )
         world[1] = root[1]
         pose: sampling.Pose = (world, lrot)
         if self._fade is not None:

@@ -63,7 +63,9 @@ def plan_strike(
         if entry.contact_frame is None:
             continue
         motion = on_character(anchored(entry.motion), library.actor, character)
-        err = float(np.linalg.norm(_contact_point(motion, entry.contact_frame, joint) - target_root_m))
+        err = float(
+            np.linalg.norm(_contact_point(motion, entry.contact_frame, joint) - target_root_m)
+        )
         if best is None or err < best[0]:
             best = (err, entry.name, motion, entry.contact_frame)
     if best is None:
@@ -71,6 +73,14 @@ def plan_strike(
     t1 = time.perf_counter()
     err, name, motion, contact = best
     return StrikePlan(
-        order, name, motion, contact, joint, np.asarray(target_root_m, dtype=np.float64),
-        err, err < 0.01, (t1 - t0) * 1e3, 0.0,
+        order,
+        name,
+        motion,
+        contact,
+        joint,
+        np.asarray(target_root_m, dtype=np.float64),
+        err,
+        err < 0.01,
+        (t1 - t0) * 1e3,
+        0.0,
     )

@@ -55,16 +55,18 @@ class HeadTracker:
         return self.last_s is None or now_s - self.last_s > self.cfg.lost_after_s
 
     def state(self, now_s: float) -> HeadState:
-        return HeadState(self.pos_m, self.quat, self.last_s, "lost" if self.is_lost(now_s) else "ok")
+        return HeadState(
+            self.pos_m, self.quat, self.last_s, "lost" if self.is_lost(now_s) else "ok"
+        )
 
     def offer(self, s: PoseSample) -> bool:
         """Consider one sample (server time ``s.t_s``); True if it became the head."""
         if not self._source_ok(s) or not self._time_ok(s):
             return False
-        if self.pos_m is not None and not self.is_lost(s.t_s) and self._is_teleport(s):
-            if not self._confirmed(s):
-                self.rejected["teleport"] += 1
-                return False
+        jumped = self.pos_m is not None and not self.is_lost(s.t_s) and self._is_teleport(s)
+        if jumped and not self._confirmed(s):
+            self.rejected["teleport"] += 1
+            return False
         self._accept(s)
         return True
 

@@ -68,8 +68,12 @@ class TickOutput:
 
 class World:
     def __init__(
-        self, cfg: Config, library: ClipLibrary, characters: dict[str, Character],
-        submit: Submit, now_s: float = 0.0,
+        self,
+        cfg: Config,
+        library: ClipLibrary,
+        characters: dict[str, Character],
+        submit: Submit,
+        now_s: float = 0.0,
     ) -> None:
         self.cfg = cfg
         self.library = library
@@ -77,7 +81,8 @@ class World:
         self.submit = submit
         self.tracker = HeadTracker(cfg.tracking)
         self.fighters = {
-            f.id: Fighter(f.id, self._character(f.character), library, now_s, None) for f in cfg.fighters
+            f.id: Fighter(f.id, self._character(f.character), library, now_s, None)
+            for f in cfg.fighters
         }
         self.target_m: NDArray[np.float64] | None = None
         self.frame_id = 0
@@ -104,14 +109,18 @@ class World:
         fid = self._fighter_id(fighter_id)
         reason = self._refusal(order, fid, now_s)
         if reason is not None:
-            self._events.append(Event("order_refused", now_s, fighter_id=fid, order=order, reason=reason))
+            self._events.append(
+                Event("order_refused", now_s, fighter_id=fid, order=order, reason=reason)
+            )
             return Answer(False, reason=reason)
         assert self.tracker.pos_m is not None
         oid = next(self._order_ids)
         target = np.array(self.tracker.pos_m)
         self.target_m = target
         fighter = self.fighters[fid]
-        target_root = quat.apply(quat.inv(quat.yaw_rotation(fighter.yaw_rad)), target - fighter.root_m)
+        target_root = quat.apply(
+            quat.inv(quat.yaw_rotation(fighter.yaw_rad)), target - fighter.root_m
+        )
         character = fighter.character
         job = self.submit(lambda: plan_strike(self.library, order, target_root, character))
         self._pending[fid] = _Pending(oid, order, target, job, now_s)
@@ -136,10 +145,15 @@ class World:
         if fid not in self.fighters:
             return Answer(False, reason=f"no fighter {fid}")
         if name not in self.characters:
-            return Answer(False, reason=f"unknown character {name!r}; known: {', '.join(sorted(self.characters))}")
+            return Answer(
+                False,
+                reason=f"unknown character {name!r}; known: {', '.join(sorted(self.characters))}",
+            )
         self.fighters[fid].set_character(self.characters[name], now_s)
         self._skeleton_changed.append(fid)
-        self._events.append(Event("character_changed", now_s, fighter_id=fid, extra={"character": name}))
+        self._events.append(
+            Event("character_changed", now_s, fighter_id=fid, extra={"character": name})
+        )
         return Answer(True)
 
     # -- tick --------------------------------------------------------------------
@@ -169,23 +183,44 @@ class World:
         try:
             plan = pending.future.result()
         except Exception as exc:  # a failed plan is one refused order, not a dead tick
-            self._events.append(Event("order_refused", now_s, fighter_id=fid, order=pending.order,
-                                      reason=f"planning failed: {exc}", extra={"order_id": pending.order_id}))
+            self._events.append(
+                Event(
+                    "order_refused",
+                    now_s,
+                    fighter_id=fid,
+                    order=pending.order,
+                    reason=f"planning failed: {exc}",
+                    extra={"order_id": pending.order_id},
+                )
+            )
             return
         fighter.start_strike(plan, now_s)
         self._striking[fid] = (pending.order_id, pending.target_m)
-        self._events.append(Event(
-            "strike_started", now_s, fighter_id=fid, order=plan.order, target_m=tuple(pending.target_m),
-            extra={"order_id": pending.order_id, "clip": plan.clip, "search_ms": plan.search_ms,
-                   "adapt_ms": plan.adapt_ms, "reachable": plan.reachable,
-                   "latency_ms": (now_s - pending.ordered_s) * 1e3},
-        ))
+        self._events.append(
+            Event(
+                "strike_started",
+                now_s,
+                fighter_id=fid,
+                order=plan.order,
+                target_m=tuple(pending.target_m),
+                extra={
+                    "order_id": pending.order_id,
+                    "clip": plan.clip,
+                    "search_ms": plan.search_ms,
+                    "adapt_ms": plan.adapt_ms,
+                    "reachable": plan.reachable,
+                    "latency_ms": (now_s - pending.ordered_s) * 1e3,
+                },
+            )
+        )
 
     def _strike_event(self, fid: int, fighter: Fighter, what: str, now_s: float) -> None:
         order_id, target = self._striking.get(fid, (None, None))
         if what == "strike_end":
             self._striking.pop(fid, None)
-            self._events.append(Event("strike_ended", now_s, fighter_id=fid, extra={"order_id": order_id}))
+            self._events.append(
+                Event("strike_ended", now_s, fighter_id=fid, extra={"order_id": order_id})
+            )
             return
         plan = fighter.playing.plan
         assert plan is not None and target is not None
@@ -195,14 +230,32 @@ class World:
         head_error = float(np.linalg.norm(point - head)) if head is not None else None
         hit = head_error is not None and head_error <= HIT_RADIUS_M
         self.last_strike = {
-            "order_id": order_id, "order": plan.order, "clip": plan.clip, "search_ms": plan.search_ms,
-            "error_m": error, "head_error_m": head_error, "hit": hit, "t_s": now_s,
+            "order_id": order_id,
+            "order": plan.order,
+            "clip": plan.clip,
+            "search_ms": plan.search_ms,
+            "error_m": error,
+            "head_error_m": head_error,
+            "hit": hit,
+            "t_s": now_s,
         }
-        self._events.append(Event(
-            "contact", now_s, fighter_id=fid, order=plan.order, point_m=tuple(point), error_m=error,
-            extra={"order_id": order_id, "clip": plan.clip, "head_error_m": head_error, "hit": hit,
-                   "head_m": None if head is None else list(map(float, head))},
-        ))
+        self._events.append(
+            Event(
+                "contact",
+                now_s,
+                fighter_id=fid,
+                order=plan.order,
+                point_m=tuple(point),
+                error_m=error,
+                extra={
+                    "order_id": order_id,
+                    "clip": plan.clip,
+                    "head_error_m": head_error,
+                    "hit": hit,
+                    "head_m": None if head is None else list(map(float, head)),
+                },
+            )
+        )
 
     def _joint_world(self, fighter: Fighter, joint: str, now_s: float) -> NDArray[np.float64]:
         root, lrot = fighter.pose(now_s)
@@ -219,7 +272,8 @@ class World:
             for fid, f in self.fighters.items()
         )
         return wire.Frame(
-            self.frame_id, now_s,
+            self.frame_id,
+            now_s,
             tracking=wire.TrackingStatus.OK if head.tracking == "ok" else wire.TrackingStatus.LOST,
             head_valid=head.pos_m is not None,
             head_position_m=head.pos_m if head.pos_m is not None else np.zeros(3),
@@ -228,3 +282,42 @@ class World:
             target_position_m=self.target_m if self.target_m is not None else np.zeros(3),
             fighters=fighters,
         )
+
+    # -- state -------------------------------------------------------------------
+
+    def snapshot(self, now_s: float) -> dict[str, Any]:
+        """The state as ``GET /api/state`` shows it (JSON-ready)."""
+        head = self.tracker.state(now_s)
+
+        def vec(v: NDArray[np.float64] | None) -> list[float] | None:
+            return None if v is None else [float(x) for x in v]
+
+        fighters = []
+        for fid, f in self.fighters.items():
+            distance = None
+            if head.pos_m is not None:
+                distance = float(np.hypot(*(head.pos_m - f.root_m)[[0, 2]]))
+            fighters.append(
+                {
+                    "id": fid,
+                    "state": f.state.value,
+                    "character": f.character.name,
+                    "generation": f.generation,
+                    "root_m": vec(f.root_m),
+                    "yaw_rad": f.yaw_rad,
+                    "distance_m": distance,
+                    "height_m": f.character.height_m,
+                    "preparing": fid in self._pending,
+                }
+            )
+        return {
+            "server_time_s": now_s,
+            "frame_id": self.frame_id,
+            "tracking": head.tracking,
+            "head_m": vec(head.pos_m),
+            "target_m": vec(self.target_m),
+            "fighters": fighters,
+            "last_strike": self.last_strike,
+            "characters": sorted(self.characters),
+            "tracker_rejects": dict(self.tracker.rejected),
+        }

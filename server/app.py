@@ -1,0 +1,266 @@
+"""Wiring: one asyncio process with the tick, the input edges, the web app and the replay.
+
+The tick is the only writer of the world. Input edges and web handlers append to
+an inbox (samples, or commands with a future for the answer); the tick drains it,
+steps the world, and publishes the frame. Strike planning runs in a worker thread.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import secrets
+import time
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from clients.tracker_replay import sender, synthetic
+from protocol import frame as wire
+from protocol import messages
+from server.behaviour.clips import ClipLibrary
+from server.behaviour.world import Answer, World
+from server.config import Config
+from server.input import calibration
+from server.input.dtrack_server import DTrackInput
+from server.input.osc_server import OscInput
+from server.input.rejects import RejectCounter
+from server.input.samples import CharacterCommand, OrderCommand, PoseSample
+from server.input.vrpn import VrpnTrackerClient
+from server.motion.characters import Character
+from server.output.api import create_app
+from server.output.stream import Broadcaster
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class _Request:
+    kind: str  # "order" | "character"
+    value: str
+    fighter_id: int | None
+    answer: asyncio.Future[Answer] | None
+    source: str
+
+
+class Server:
+    """The running server's state; ``start``/``stop`` around ``create_app``'s lifespan."""
+
+    def __init__(self, cfg: Config, library: ClipLibrary, characters: dict[str, Character]) -> None:
+        self.cfg = cfg
+        self.token = cfg.token or secrets.token_urlsafe(18)
+        self._t0 = time.monotonic()
+        self.rejects = RejectCounter()
+        self.executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="strike-planner")
+        self.world = World(cfg, library, characters, self.executor.submit, 0.0)
+        self.stream = Broadcaster()
+        self.supervisors = Broadcaster()
+        self._samples: deque[PoseSample] = deque(maxlen=4096)
+        self._requests: deque[_Request] = deque(maxlen=1024)
+        self.lateness_s: deque[float] = deque(maxlen=3600)
+        self.ticks = 0
+        self._tasks: list[asyncio.Task[Any]] = []
+        self._edges: list[Any] = []
+        self.osc_port: int | None = None
+        self.dtrack_port: int | None = None
+
+    def now_s(self) -> float:
+        """Server time: monotonic seconds since start."""
+        return time.monotonic() - self._t0
+
+    # -- inbox (called by edges and handlers, from the event loop) --------------
+
+    def on_sample(self, sample: PoseSample) -> None:
+        if sample.body == self.cfg.tracking.head_body:
+            self._samples.append(sample)
+
+    def on_command(self, cmd: OrderCommand | CharacterCommand) -> None:
+        kind, value = (
+            ("order", cmd.order) if isinstance(cmd, OrderCommand) else ("character", cmd.name)
+        )
+        self._requests.append(_Request(kind, value, None, None, cmd.source))
+
+    async def request(self, kind: str, value: str, fighter_id: int | None, source: str) -> Answer:
+        """Queue an order or a character change for the next tick and wait for its answer."""
+        fut: asyncio.Future[Answer] = asyncio.get_running_loop().create_future()
+        self._requests.append(_Request(kind, value, fighter_id, fut, source))
+        return await fut
+
+    # -- tick --------------------------------------------------------------------
+
+    def _drain(self, now_s: float) -> None:
+        while self._samples:
+            self.world.offer_sample(self._samples.popleft())
+        while self._requests:
+            req = self._requests.popleft()
+            if req.kind == "order":
+                answer = self.world.order(req.value, now_s, req.fighter_id)
+            else:
+                answer = self.world.set_character(req.value, now_s, req.fighter_id)
+            if req.answer is not None and not req.answer.done():
+                req.answer.set_result(answer)
+
+    def step(self, now_s: float) -> None:
+        """One tick: inputs in, world forward, frame and messages out."""
+        self._drain(now_s)
+        out = self.world.tick(now_s)
+        for fid in out.skeleton_changed:
+            self.stream.publish_text(messages.skeleton_json(self.fighter_message(fid)))
+        for event in out.events:
+            text = messages.event_json(event)
+            self.stream.publish_text(text)
+            self.supervisors.publish_text(text)
+        self.stream.publish_frame(wire.encode_frame(out.frame))
+        self.ticks += 1
+
+    async def _tick_loop(self) -> None:
+        period = 1.0 / self.cfg.rate_hz
+        deadline = self.now_s()
+        while True:
+            now = self.now_s()
+            self.lateness_s.append(max(0.0, now - deadline))
+            try:
+                self.step(now)
+            except Exception:
+                logger.exception("tick failed; the loop goes on")
+            deadline += period
+            if self.now_s() > deadline + period:
+                deadline = self.now_s()  # fell behind by more than a tick: do not try to catch up
+            await asyncio.sleep(max(0.0, deadline - self.now_s()))
+
+    # -- messages ----------------------------------------------------------------
+
+    def fighter_message(self, fid: int) -> messages.Fighter:
+        f = self.world.fighters[fid]
+        s = f.character.skeleton
+        skel = messages.Skeleton(s.names, s.parents, s.offsets_m, dict(f.character.strike_joints))
+        return messages.Fighter(fid, f.character.name, f.generation, skel)
+
+    def hello_json(self) -> str:
+        return messages.hello_json(
+            self.cfg.rate_hz, [self.fighter_message(fid) for fid in self.world.fighters]
+        )
+
+    # -- lifecycle ---------------------------------------------------------------
+
+    async def start(self) -> None:
+        await self._start_edges()
+        self._tasks.append(asyncio.create_task(self._tick_loop(), name="tick"))
+        if self.cfg.replay_enabled:
+            self._tasks.append(asyncio.create_task(self._replay(), name="replay"))
+
+    async def _start_edges(self) -> None:
+        cfg, t = self.cfg, self.cfg.tracking
+        cal = calibration.preset(t.calibration)
+        if cfg.osc_port:
+            osc = OscInput(
+                self.on_sample,
+                self.on_command,
+                self.rejects,
+                host=cfg.host,
+                port=cfg.osc_port,
+                quat_order=t.osc_quat_order,  # type: ignore[arg-type]
+                calibration=cal,
+                dtrack_bodies={t.dtrack_head_id: t.head_body},
+                command_networks=cfg.osc_order_sources,
+                clock=self.now_s,
+            )
+            self.osc_port = (await osc.start())[1]
+            self._edges.append(osc)
+        if cfg.dtrack_port:
+            dt = DTrackInput(
+                self.on_sample,
+                self.rejects,
+                host=cfg.host,
+                port=cfg.dtrack_port,
+                body_names={t.dtrack_head_id: t.head_body},
+                clock=self.now_s,
+            )
+            self.dtrack_port = (await dt.start())[1]
+            self._edges.append(dt)
+        for url in cfg.vrpn:
+            vrpn = VrpnTrackerClient(
+                url,
+                self.on_sample,
+                self.rejects,
+                sensor_bodies={0: t.head_body},
+                calibration=cal,
+                clock=self.now_s,
+            )
+            await vrpn.start()
+            self._edges.append(vrpn)
+
+    async def _replay(self) -> None:
+        """The simulated user: real OSC datagrams to our own port, or straight in if OSC is off."""
+        pose_at: Callable[[float], Any] = synthetic.head_pose
+        if self.osc_port:
+            encode = sender.osc_pose_datagram(self.cfg.tracking.head_body)
+            await sender.send_track(
+                "127.0.0.1", self.osc_port, pose_at, encode, rate_hz=self.cfg.replay_rate_hz
+            )
+            return
+        period = 1.0 / self.cfg.replay_rate_hz
+        while True:
+            now = self.now_s()
+            pos, q = pose_at(now)
+            self.on_sample(
+                PoseSample(
+                    self.cfg.tracking.head_body, now, np.asarray(pos), np.asarray(q), "replay"
+                )
+            )
+            await asyncio.sleep(period)
+
+    async def stop(self) -> None:
+        for task in self._tasks:
+            task.cancel()
+        for task in self._tasks:
+            with contextlib.suppress(asyncio.CancelledError):
+                await task
+        self._tasks.clear()
+        for edge in self._edges:
+            await edge.stop()
+        self._edges.clear()
+        self.executor.shutdown(wait=False, cancel_futures=True)
+
+
+@dataclass(frozen=True)
+class Running:
+    server: Server
+    http_port: int
+
+
+async def run(
+    cfg: Config,
+    library: ClipLibrary,
+    characters: dict[str, Character],
+    on_ready: Callable[[Running], object] | None = None,
+) -> None:
+    """Serve until cancelled (or SIGINT); ``on_ready`` is called once the HTTP port is bound."""
+    import uvicorn
+
+    server = Server(cfg, library, characters)
+    config = uvicorn.Config(
+        create_app(server),
+        host=cfg.host,
+        port=cfg.http_port,
+        log_level="warning",
+        ws="websockets",
+        lifespan="on",
+        access_log=False,
+    )
+    web = uvicorn.Server(config)
+    serving = asyncio.create_task(web.serve())
+    while not web.started:
+        if serving.done():
+            await serving  # startup failed: raise its error
+            raise OSError(f"could not serve on {cfg.host}:{cfg.http_port}")
+        await asyncio.sleep(0.01)
+    port = web.servers[0].sockets[0].getsockname()[1]
+    if on_ready is not None:
+        on_ready(Running(server, port))
+    await serving

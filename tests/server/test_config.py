@@ -1,0 +1,51 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from server import config
+
+
+def test_defaults_bind_loopback_with_units_in_names() -> None:
+    c = config.load(environ={})
+    assert c.host == "127.0.0.1" and c.http_port == 8000 and c.osc_port == 9000
+    assert c.dtrack_port == 5000 and c.rate_hz == 60.0
+    assert c.replay_enabled  # no tracker configured
+
+
+def test_precedence_file_then_environment_then_flags(tmp_path: Path) -> None:
+    path = tmp_path / "lab.toml"
+    path.write_text(
+        'http_port = 8100\nosc_port = 9100\nvrpn = ["Head0@tcp://127.0.0.1:3883"]\n'
+        '[tracking]\nhead_body = "glasses"\n[[fighters]]\nid = 0\ncharacter = "kid"\n'
+        '[[fighters]]\nid = 1\ncharacter = "giant"\n'
+    )
+    c = config.load(path, {"osc_port": 9200}, environ={"SPARRING_HTTP_PORT": "8200"})
+    assert (c.http_port, c.osc_port) == (8200, 9200)
+    assert c.tracking.head_body == "glasses"
+    assert [f.character for f in c.fighters] == ["kid", "giant"]
+    assert not c.replay_enabled  # a tracker is configured
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("osc_prot = 1\n", "unknown key(s) osc_prot"),
+        ("rate_hz = 0\n", "rate_hz must be in 1..1000"),
+        ("http_port = 70000\n", "http_port must be a port number"),
+        ("[tracking]\nlost_after = 1\n", "tracking.lost_after"),
+        ("[[fighters]]\nid = 0\n[[fighters]]\nid = 0\n", "fighter ids must be unique"),
+        ("http_port = \n", "lab.toml"),
+    ],
+)
+def test_bad_configuration_names_the_key(tmp_path: Path, text: str, message: str) -> None:
+    path = tmp_path / "lab.toml"
+    path.write_text(text)
+    with pytest.raises(config.ConfigError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        config.load(path, environ={})
+
+
+def test_bad_environment_value_is_named() -> None:
+    with pytest.raises(config.ConfigError, match="http_port must be int"):
+        config.load(environ={"SPARRING_HTTP_PORT": "eighty"})
