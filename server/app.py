@@ -12,6 +12,7 @@ import contextlib
 import logging
 import secrets
 import time
+import warnings
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -241,7 +242,10 @@ async def run(
     on_ready: Callable[[Running], object] | None = None,
 ) -> None:
     """Serve until cancelled (or SIGINT); ``on_ready`` is called once the HTTP port is bound."""
-    import uvicorn
+    with warnings.catch_warnings():
+        # uvicorn warns at import about its legacy websockets module; we use the sans-I/O one.
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import uvicorn
 
     server = Server(cfg, library, characters)
     config = uvicorn.Config(

@@ -12,6 +12,8 @@ and the strike point.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -80,3 +82,19 @@ def root_travel_m(motion: Motion) -> NDArray[np.float64]:
     """``(3,)`` floor displacement of the root from the first to the last frame (y = 0)."""
     d = motion.root_pos_m[-1] - motion.root_pos_m[0]
     return np.array([d[0], 0.0, d[2]])
+
+
+def builtin_library() -> ClipLibrary:
+    """The built-in motion library (``server/library``) on its 1.75 m actor."""
+    from server.library import catalog
+    from server.motion import characters
+
+    actor = characters.load(Path(str(resources.files("server.library") / "actor.json")))
+    entries = {
+        info.name: ClipEntry(
+            info.name, catalog.load_motion(info.name), info.type, info.side, info.contact_frame,
+            info.strike_joint, info.support_joint, info.level,
+        )
+        for info in catalog.load_catalog()
+    }
+    return ClipLibrary(actor, entries)
