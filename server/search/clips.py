@@ -1,0 +1,128 @@
+"""One clip reduced to what the search needs: posture clouds, root frames, strike path.
+
+Everything is at the actor's scale in the capture's own floor coordinates (takes
+need not be aligned: each pose carries its root frame). A clip is built once from a
+``Motion`` and its annotation; the benchmark's generated libraries derive perturbed,
+mirrored and time-warped copies from these arrays without going back to the BVH.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from server.motion import kinematics
+from server.motion.motion import Motion
+from server.search import features
+
+F64 = NDArray[np.float64]
+
+#: Strike orders (CONVENTIONS.md); a clip's order code is its index here, -1 for none.
+ORDERS: tuple[str, ...] = ("kick-left", "kick-right", "punch-left", "punch-right")
+
+#: A strike may start at most this many frames before its contact (1 s at 30 Hz): the
+#: leaves are the wind-up poses, not a whole take's idle lead-in.
+MAX_LEAD_FRAMES = 30
+#: Frames after the contact that still count as the strike passing the target.
+HIT_TAIL_FRAMES = 6
+
+
+def order_code(kind: str, side: str | None) -> int:
+    """Index in ``ORDERS`` of a (type, side) pair, or -1 for guards, steps and the rest."""
+    name = f"{kind}-{side}"
+    return ORDERS.index(name) if name in ORDERS else -1
+
+
+def parse_order(order: str) -> int:
+    """Index of an order such as ``"kick-left"`` (ValueError naming the valid ones)."""
+    if order not in ORDERS:
+        raise ValueError(f"unknown order {order!r}: expected one of {', '.join(ORDERS)}")
+    return ORDERS.index(order)
+
+
+@dataclass(frozen=True, eq=False)
+class ClipFeatures:
+    """A clip as the search sees it (F frames, P = len(FEATURE_ROLES) points).
+
+    Attributes:
+        name, kind, side: identity and annotation (``kind``: kick, punch, guard, step...).
+        strike_joint: the annotated striking joint ("" for non-strikes).
+        contact_frame: the annotated moment of impact (-1 for non-strikes).
+        poses: ``(F, P, 3)`` posture clouds, each in its own root frame, over the actor height.
+        roots: ``(F, 3)`` root frame of each pose: yaw_rad, x_m, z_m.
+        strike_m: ``(F, 3)`` strike point in the capture's coordinates, metres.
+    """
+
+    name: str
+    kind: str
+    side: str | None
+    strike_joint: str
+    contact_frame: int
+    poses: F64
+    roots: F64
+    strike_m: F64
+
+    def __post_init__(self) -> None:
+        f = self.poses.shape[0]
+        if self.poses.shape != (f, len(features.FEATURE_ROLES), 3) or f == 0:
+            raise ValueError(f"{self.name}: poses has shape {self.poses.shape}")
+        if self.roots.shape != (f, 3) or self.strike_m.shape != (f, 3):
+            raise ValueError(
+                f"{self.name}: roots {self.roots.shape} / strike {self.strike_m.shape}"
+            )
+        if self.order >= 0 and not 0 <= self.contact_frame < f:
+            raise ValueError(f"{self.name}: contact frame {self.contact_frame} outside 0..{f - 1}")
+
+    @property
+    def order(self) -> int:
+        return order_code(self.kind, self.side)
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.poses.shape[0])
+
+    @property
+    def first_start(self) -> int:
+        """First frame a strike may start from (``MAX_LEAD_FRAMES`` before contact)."""
+        return max(0, self.contact_frame - MAX_LEAD_FRAMES) if self.order >= 0 else 0
+
+    @property
+    def n_starts(self) -> int:
+        """Start frames: ``first_start`` to the contact (none for guards and steps, which
+        no order returns; they add no leaves)."""
+        return self.contact_frame + 1 - self.first_start if self.order >= 0 else 0
+
+    @property
+    def hit_stop(self) -> int:
+        """End (exclusive) of the frames where the strike may meet the target."""
+        return (
+            min(self.n_frames, self.contact_frame + HIT_TAIL_FRAMES + 1) if self.order >= 0 else 0
+        )
+
+
+def from_motion(
+    motion: Motion,
+    *,
+    name: str,
+    kind: str,
+    side: str | None,
+    strike_joint: str,
+    contact_frame: int,
+    actor_height_m: float,
+) -> ClipFeatures:
+    """Search features of a motion on the actor's skeleton (any joint-map convention)."""
+    skel = motion.skeleton
+    roles = features.role_joints(skel)
+    gpos = kinematics.positions(motion)
+    roots = features.root_frames(gpos, skel, roles)
+    poses = features.normalised_posture(
+        gpos[:, features.role_indices(skel, roles)], roots, actor_height_m
+    )
+    is_strike = order_code(kind, side) >= 0
+    strike = gpos[:, skel.index(strike_joint)] if is_strike else np.zeros((motion.n_frames, 3))
+    return ClipFeatures(
+        name, kind, side, strike_joint if is_strike else "", contact_frame if is_strike else -1,
+        poses, roots, strike,
+    )  # fmt: skip

@@ -1,0 +1,81 @@
+"""The database file: a numpy ``.npz`` of plain arrays plus a JSON header, no pickle.
+
+Layout: every array field of ``Database`` under its own name, and ``header``, a
+uint8 array holding UTF-8 JSON ``{"format": "sparring-search-db", "version": 1,
+"actor_height_m", "clips": [...]}``. Loading uses ``allow_pickle=False``, so a file
+cannot run code; any damage (not a zip, truncated, missing or misshapen array,
+other format or version) is one ``DatabaseError`` naming the file.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from dataclasses import asdict, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from server.search.database import ClipInfo, Database
+
+FORMAT = "sparring-search-db"
+VERSION = 1
+_ARRAYS = tuple(f.name for f in fields(Database) if f.name not in ("actor_height_m", "clips"))
+
+
+class DatabaseError(ValueError):
+    """A database file that cannot be used: names the file and the reason."""
+
+
+ParseError = DatabaseError
+
+
+def save(db: Database, path: str | Path) -> None:
+    """Write ``db`` to ``path`` (conventionally ``*.npz``; written as given)."""
+    header = {
+        "format": FORMAT,
+        "version": VERSION,
+        "actor_height_m": db.actor_height_m,
+        "clips": [asdict(c) for c in db.clips],
+    }
+    blob = np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8)
+    with open(path, "wb") as fh:
+        np.savez_compressed(fh, header=blob, **{name: getattr(db, name) for name in _ARRAYS})
+
+
+def _header(raw: Any, path: Path) -> dict[str, Any]:
+    try:
+        doc = json.loads(bytes(np.asarray(raw, dtype=np.uint8)).decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, TypeError) as exc:
+        raise DatabaseError(f"{path}: unreadable header ({exc})") from None
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise DatabaseError(f"{path}: not a {FORMAT} file")
+    if doc.get("version") != VERSION:
+        raise DatabaseError(
+            f"{path}: database format version {doc.get('version')!r}, this program reads "
+            f"version {VERSION}: rebuild it with `sparring db build`"
+        )
+    return doc
+
+
+def load(path: str | Path) -> Database:
+    """Read a database file (``DatabaseError`` naming it if it is unusable)."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            doc = _header(z["header"], path)
+            arrays = {name: z[name] for name in _ARRAYS}
+    except DatabaseError:
+        raise
+    except FileNotFoundError:
+        raise DatabaseError(f"{path}: no such database file") from None
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        raise DatabaseError(
+            f"{path}: not a readable database file ({type(exc).__name__}: {exc})"
+        ) from None
+    try:
+        clips = tuple(ClipInfo(**c) for c in doc["clips"])
+        return Database(actor_height_m=float(doc["actor_height_m"]), clips=clips, **arrays)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise DatabaseError(f"{path}: inconsistent database ({exc})") from None
