@@ -60,7 +60,8 @@ LEVELS = ((0.75, "high"), (0.45, "middle"), (0.0, "low"))
 
 @dataclass(frozen=True)
 class Annotation:
-    """What a clip shows. Sides are the fighter's own; frames index the clip."""
+    """What a clip shows. Sides are the fighter's own; frames index the clip; heights are
+    metres above the floor (the lowest foot joint of the clip)."""
 
     type: str
     side: str | None
@@ -101,24 +102,19 @@ def to_body(vectors: Array, yaw_rad: Array) -> Array:
 
 
 def departures(positions: Array, jm: JointMap, dt_s: float) -> tuple[Array, Array, Array]:
-    """Strike points in the body frame: ``(rel (F, 4, 3), departure (F, 4), speed (F, 4))``.
-
-    Order ``EFFECTORS``; metres and metres per second.
-    """
+    """``EFFECTORS`` in the body frame: rel ``(F, 4, 3)`` m, departure ``(F, 4)`` m, speed m/s."""
     ref = positions[:, jm.indices(["chest", "chest", "hips", "hips"])]
     rel = to_body(positions[:, jm.indices(EFFECTORS)] - ref, heading_rad(positions, jm))
     move = rel - np.median(rel, axis=0)
     move[..., 1] = np.maximum(move[..., 1], 0.0)  # a wind-up drops the fist: not a strike
     dep = np.linalg.norm(move, axis=-1)
-    speed = np.linalg.norm(np.gradient(rel, dt_s, axis=0), axis=-1) if len(rel) > 1 else dep * 0
+    speed = np.linalg.norm(np.gradient(rel, dt_s, axis=0), axis=-1)  # F >= 2, checked
     return rel, dep, speed
 
 
 def strike_frames(distance: Array, dt_s: float, min_prominence: float) -> NDArray[np.int64]:
-    """Frames of the extension peaks of ``distance`` (``(F,)``), in time order.
-
-    Peaks count if at least ``min_prominence`` and half the best peak's prominence.
-    """
+    """Frames of the extension peaks of ``distance`` (``(F,)``), in time order: those at
+    least ``min_prominence`` and half the best peak's prominence."""
     gap = max(1, round(MIN_STRIKE_GAP_S / dt_s))
     peaks, props = find_peaks(distance, prominence=min_prominence, distance=gap)
     if not len(peaks):
@@ -128,24 +124,16 @@ def strike_frames(distance: Array, dt_s: float, min_prominence: float) -> NDArra
 
 
 def contact_frame(distance: Array, dt_s: float, peaks: NDArray[np.int64]) -> int:
-    """The first of ``peaks`` at or after the fastest outward motion of ``distance``.
-
-    Falls back to the farthest peak when the fastest outward motion follows them all.
-    """
+    """The first of ``peaks`` after the fastest outward motion of ``distance`` (else the
+    farthest peak)."""
     outward = int(np.argmax(np.gradient(distance, dt_s))) if len(distance) > 1 else 0
     after = peaks[peaks >= outward]
-    if len(after):
-        return int(after[0])
-    return int(peaks[np.argmax(distance[peaks])])
+    return int(after[0]) if len(after) else int(peaks[np.argmax(distance[peaks])])
 
 
 def level_of(height_ratio: float) -> str:
     """``"high"``, ``"middle"`` or ``"low"`` for a contact height over the actor's height."""
     return next(name for floor, name in LEVELS if height_ratio >= floor)
-
-
-def _side(k: int) -> str:
-    return SIDES[k % 2]
 
 
 def _margin(value: float, threshold: float) -> float:
@@ -159,11 +147,8 @@ def _held_above_head_s(positions: Array, jm: JointMap, k: int, h: float, dt_s: f
 
 
 def stance_forward(positions: Array, jm: JointMap) -> Array:
-    """``(3,)`` the fighter's attack direction at frame 0: rear foot to front foot.
-
-    The pelvis of a bladed stance faces about 50 degrees off it; with feet side by side
-    (the foot line more than 75 degrees off the pelvis heading) the pelvis heading is used.
-    """
+    """``(3,)`` attack direction at frame 0: rear to front foot (a bladed pelvis faces about
+    50 degrees off it), or the pelvis heading if the feet are side by side (75+ degrees)."""
     yaw = heading_rad(positions[:1], jm)[0]
     fwd = np.array([np.sin(yaw), 0.0, np.cos(yaw)])
     feet = positions[0, jm.sided("ankle")] * np.array([1.0, 0.0, 1.0])
@@ -221,7 +206,7 @@ def _strike(kind: str, k: int, ev: _Evidence, jm: JointMap, margin: float) -> An
     if not len(peaks):  # the clip ends at full extension
         peaks = np.array([int(np.argmax(dep))])
     cf = contact_frame(dep, ev.dt_s, peaks)
-    side, other = _side(k), _side(k + 1)
+    side, other = SIDES[k % 2], SIDES[(k + 1) % 2]
     height = float(ev.positions[cf, jm[EFFECTORS[k]], 1])
     notes = [
         f"{side} {EFFECTORS[k].rsplit('_', 1)[0]} departs {dep.max():.2f} x height, "
@@ -242,9 +227,9 @@ def _strike(kind: str, k: int, ev: _Evidence, jm: JointMap, margin: float) -> An
 def _block(k: int, ev: _Evidence, jm: JointMap, held_s: float, margin: float) -> Annotation:
     top = int(np.argmax(ev.positions[:, jm[EFFECTORS[k]], 1]))
     return Annotation(
-        type="guard", side=_side(k), strike_joint=None, contact_frame=top, support_joint=None,
+        type="guard", side=SIDES[k % 2], strike_joint=None, contact_frame=top, support_joint=None,
         actor_height_m=ev.height_m, level=None, confidence=margin,
-        notes=(f"high block: {_side(k)} fist held above the head for {held_s:.2f} s",),
+        notes=(f"high block: {SIDES[k % 2]} fist held above the head for {held_s:.2f} s",),
         contact_frames=(top,),
     )
 
