@@ -233,6 +233,7 @@ class Server:
 class Running:
     server: Server
     http_port: int
+    shutdown: Callable[[], None]  # ask for a graceful stop (safe from any thread)
 
 
 async def run(
@@ -253,7 +254,7 @@ async def run(
         host=cfg.host,
         port=cfg.http_port,
         log_level="warning",
-        ws="websockets",
+        ws="websockets-sansio",
         lifespan="on",
         access_log=False,
     )
@@ -266,5 +267,5 @@ async def run(
         await asyncio.sleep(0.01)
     port = web.servers[0].sockets[0].getsockname()[1]
     if on_ready is not None:
-        on_ready(Running(server, port))
+        on_ready(Running(server, port, lambda: setattr(web, "should_exit", True)))
     await serving

@@ -1,0 +1,90 @@
+"""A real server on free loopback ports, run in a thread, for the live tests."""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+import socket
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+from server import app, config
+from server.behaviour.clips import ClipLibrary, builtin_library
+from server.motion import characters
+
+_LIBRARY: ClipLibrary | None = None
+
+
+def library() -> ClipLibrary:
+    global _LIBRARY
+    if _LIBRARY is None:
+        _LIBRARY = builtin_library()
+    return _LIBRARY
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@dataclasses.dataclass
+class Live:
+    server: app.Server
+    http_port: int
+    osc_port: int
+    dtrack_port: int
+    loop: asyncio.AbstractEventLoop
+
+    def call(self, fn: Any, *args: Any) -> Any:
+        """Run ``fn(*args)`` on the server's loop and return its result."""
+        return asyncio.run_coroutine_threadsafe(_call(fn, *args), self.loop).result(5)
+
+
+async def _call(fn: Any, *args: Any) -> Any:
+    return fn(*args)
+
+
+@contextmanager
+def running(**overrides: Any) -> Iterator[Live]:
+    values: dict[str, Any] = {
+        "http_port": 0,
+        "osc_port": free_udp_port(),
+        "dtrack_port": free_udp_port(),
+        "replay": False,
+        "token": "test-token",
+    }
+    values.update(overrides)
+    cfg = config.load(None, values, environ={})
+    ready = threading.Event()
+    box: dict[str, Any] = {}
+
+    def on_ready(r: app.Running) -> None:
+        box["running"] = r
+        box["loop"] = asyncio.get_running_loop()
+        ready.set()
+
+    def main() -> None:
+        try:
+            asyncio.run(app.run(cfg, library(), characters.library(), on_ready=on_ready))
+        except asyncio.CancelledError:
+            pass
+        except BaseException as exc:  # surfaced to the test below
+            box["error"] = exc
+            ready.set()
+
+    thread = threading.Thread(target=main, name="live-server", daemon=True)
+    thread.start()
+    assert ready.wait(20), "the server did not start"
+    if "error" in box:
+        raise box["error"]
+    r: app.Running = box["running"]
+    loop: asyncio.AbstractEventLoop = box["loop"]
+    try:
+        yield Live(r.server, r.http_port, r.server.osc_port or 0, r.server.dtrack_port or 0, loop)
+    finally:
+        r.shutdown()
+        thread.join(10)
+        assert not thread.is_alive(), "the server did not stop"
