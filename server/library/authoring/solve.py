@@ -39,9 +39,12 @@ def _contact_weight(c: Contact, t_s: Array) -> Array:
 def _step(a: Contact, b: Contact, t_s: Array, toe: Array, yaw: Array) -> NDArray[np.bool_]:
     """Carry the foot from ``a``'s spot to ``b``'s along a lifted arc; frames inside."""
     inside = (t_s > a.to_s) & (t_s < b.from_s)
-    s = interp.smoothstep((t_s[inside] - a.to_s) / (b.from_s - a.to_s))
+    u = (t_s[inside] - a.to_s) / (b.from_s - a.to_s)
+    # The foot leaves the floor before it travels and lands before it stops
+    # travelling (lift ~ u^1.5, travel ~ u^3 at the ends): no gliding on the floor.
+    s = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
     xz = np.outer(1.0 - s, a.toe_xz_m) + np.outer(s, b.toe_xz_m)
-    lift = STEP_LIFT_M * np.sin(np.pi * s) ** 2
+    lift = STEP_LIFT_M * np.sin(np.pi * u) ** 1.5
     toe[inside] = np.stack((xz[:, 0], humanoid.TOE_BASE_HEIGHT_M + lift, xz[:, 1]), 1)
     yaw[inside] = (1.0 - s) * a.yaw_rad + s * b.yaw_rad
     return inside
