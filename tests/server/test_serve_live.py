@@ -200,7 +200,7 @@ def test_state_and_health() -> None:
 
 def test_with_the_simulated_user_the_fighter_steps_to_keep_in_range() -> None:
     with running(replay=True) as live:
-        texts, frames = asyncio.run(_collect(live.http_port, 4.0))
+        _texts, frames = asyncio.run(_collect(live.http_port, 4.0))
         state = httpx.get(f"http://127.0.0.1:{live.http_port}/api/state").json()
     assert frames[-1].tracking == wire.TrackingStatus.OK
     roots = np.array([f.fighters[0].root_position_m for f in frames])
