@@ -95,8 +95,9 @@ def _run_search(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(out, indent=2))
     else:
+        reach = "" if res.reachable else " OUT OF REACH"
         print(f"{res.clip} from frame {res.start_frame}: cost {res.cost:.3f} m "
-              f"(d_q {res.d_q:.3f}, d_c {res.d_c:.3f}){'' if res.reachable else ' OUT OF REACH'}")  # fmt: skip
+              f"(d_q {res.d_q:.3f}, d_c {res.d_c:.3f}){reach}")  # fmt: skip
     return 0
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import zipfile
 from pathlib import Path
 
@@ -101,14 +102,14 @@ def test_corrupt_truncated_and_wrong_version_files(db: Database, tmp_path: Path)
     finally:
         dbfile.VERSION -= 1
     for path, words in ((junk, "not a readable"), (cut, "not a readable"), (old, "version 2")):
-        with pytest.raises(dbfile.DatabaseError, match=str(path)) as e:
+        with pytest.raises(dbfile.DatabaseError, match=re.escape(str(path))) as e:
             dbfile.load(path)
         assert words in str(e.value)
     with zipfile.ZipFile(good) as z, zipfile.ZipFile(tmp_path / "part.npz", "w") as out:
         for item in z.namelist():
             if item != "similar.npy":
                 out.writestr(item, z.read(item))
-    with pytest.raises(dbfile.DatabaseError, match="part.npz"):
+    with pytest.raises(dbfile.DatabaseError, match=r"part\.npz"):
         dbfile.load(tmp_path / "part.npz")
 
 
