@@ -50,22 +50,27 @@ SWIVEL_REF = np.array([[1.0, 0, 0], [-1.0, 0, 0], [1.0, 0, 0], [-1.0, 0, 0]])
 
 
 @cache
-def _reference() -> Skeleton:
+def reference_skeleton() -> Skeleton:
     # Rest directions do not depend on lengths: any valid segment set will do.
     return humanoid.build_skeleton({s: 0.1 for s in (*humanoid.SEGMENTS, "head")})
 
 
+@cache
 def parents() -> NDArray[np.int64]:
     """``(J,)`` parent index of each humanoid joint."""
-    return _reference().parents
+    return reference_skeleton().parents
 
 
+@cache
 def rest_dirs() -> Array:
-    """``(J, 3)`` unit rest direction of each bone in its parent's frame (root: 0)."""
-    off = _reference().offsets_m.copy()
+    """``(J, 3)`` unit rest direction of each bone in its parent's frame (root: 0);
+    read-only (cached)."""
+    off = reference_skeleton().offsets_m.copy()
     off[0] = 0.0
     n = np.linalg.norm(off, axis=1, keepdims=True)
-    return np.divide(off, n, out=np.zeros_like(off), where=n > 0)
+    dirs = np.divide(off, n, out=np.zeros_like(off), where=n > 0)
+    dirs.flags.writeable = False
+    return dirs
 
 
 @dataclass(frozen=True, eq=False)

@@ -24,7 +24,7 @@ MAX_STRETCH = 0.9999
 def reference(axis: Array, ref_world: Array) -> tuple[Array, Array]:
     """Unit reference ``r`` (``ref_world`` made orthogonal to ``axis``) and ``axis x r``."""
     r = vec.unit(ref_world - vec.dot(ref_world, axis)[..., None] * axis)
-    return r, np.cross(axis, r)
+    return r, vec.cross(axis, r)
 
 
 def swivel_angle(root: Array, mid: Array, end: Array, ref_world: Array) -> Array:

@@ -15,6 +15,15 @@ Array = NDArray[np.float64]
 _TINY = 1e-12
 
 
+_I1 = np.array([1, 2, 0])
+_I2 = np.array([2, 0, 1])
+
+
+def cross(a: Array, b: Array) -> Array:
+    """Cross product (``np.cross`` spends ~3x longer on axis bookkeeping at these sizes)."""
+    return a[..., _I1] * b[..., _I2] - a[..., _I2] * b[..., _I1]
+
+
 def norm(v: Array) -> Array:
     """``(...)`` Euclidean lengths of ``(..., 3)`` vectors."""
     return np.sqrt(np.einsum("...i,...i->...", v, v))
@@ -32,22 +41,22 @@ def dot(a: Array, b: Array) -> Array:
 def rotate(q: Array, v: Array) -> Array:
     """Rotate vectors ``v`` by unit quaternions ``q`` (broadcasting)."""
     u = q[..., :3]
-    t = 2.0 * np.cross(u, v)
-    return v + q[..., 3:4] * t + np.cross(u, t)
+    t = 2.0 * cross(u, v)
+    return v + q[..., 3:4] * t + cross(u, t)
 
 
 def unrotate(q: Array, v: Array) -> Array:
     """Rotate ``v`` by the inverse of ``q``."""
     u = -q[..., :3]
-    t = 2.0 * np.cross(u, v)
-    return v + q[..., 3:4] * t + np.cross(u, t)
+    t = 2.0 * cross(u, v)
+    return v + q[..., 3:4] * t + cross(u, t)
 
 
 def qmul(a: Array, b: Array) -> Array:
     """Hamilton product ``a * b`` ("b, then a")."""
     av, aw = a[..., :3], a[..., 3:4]
     bv, bw = b[..., :3], b[..., 3:4]
-    xyz = aw * bv + bw * av + np.cross(av, bv)
+    xyz = aw * bv + bw * av + cross(av, bv)
     w = aw * bw - np.sum(av * bv, axis=-1, keepdims=True)
     return np.concatenate((xyz, w), axis=-1)
 
@@ -59,7 +68,7 @@ def between(u: Array, v: Array) -> Array:
     ``quat.between`` is not needed here.
     """
     w = norm(u) * norm(v) + dot(u, v)
-    q = np.concatenate((np.cross(u, v), w[..., None]), axis=-1)
+    q = np.concatenate((cross(u, v), w[..., None]), axis=-1)
     return q / np.maximum(np.sqrt(np.einsum("...i,...i->...", q, q)), _TINY)[..., None]
 
 

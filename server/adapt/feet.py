@@ -1,0 +1,97 @@
+"""Foot contacts: detect them on the source, plan where the character's feet stand.
+
+Planning happens once per clip and character (at strike start, off the tick): a
+contact's anchor is where the scaled ball of the foot lands (or where the current
+motion already has it), held for the whole contact so the foot neither slides nor
+floats, with minimum-jerk weights over a few frames either side so the foot joins
+and leaves its free, scaled path without a pop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from server.adapt import body as bd
+from server.adapt import vec
+from server.adapt.decode import FootTargets
+
+Array = NDArray[np.float64]
+CONTACT_HEIGHT_M = 0.035
+CONTACT_SPEED_M_S = 0.35
+RAMP_FRAMES = 4
+GAP_FRAMES = 3
+
+
+def detect(toe_base_m: Array, dt_s: float, height_m: float = CONTACT_HEIGHT_M,
+           speed_m_s: float = CONTACT_SPEED_M_S) -> NDArray[np.bool_]:
+    """``(F, 2)`` planted flags from ``(F, 2, 3)`` ball-of-foot positions: low above
+    the clip's lowest foot and slow horizontally, short lifts closed."""
+    floor = np.min(toe_base_m[..., 1])  # captures put their floor anywhere near 0
+    low = toe_base_m[..., 1] < floor + height_m
+    step = np.diff(toe_base_m[..., [0, 2]], axis=0)
+    v = np.linalg.norm(step, axis=-1) / dt_s
+    speed = np.concatenate((v[:1], np.maximum(v[1:], v[:-1]), v[-1:]), axis=0)
+    return fill_gaps(np.asarray(low & (speed < speed_m_s)))
+
+
+def fill_gaps(planted: NDArray[np.bool_], max_gap: int = GAP_FRAMES) -> NDArray[np.bool_]:
+    """Contacts with lifts of at most ``max_gap`` frames closed (mocap jitter, not steps)."""
+    _, nxt = _runs(planted)
+    last = _last_planted(planted)
+    idx = np.arange(planted.shape[0])[:, None]
+    inside = (last >= 0) & (nxt < planted.shape[0]) & (nxt - last - 1 <= max_gap)
+    return planted | (inside & (idx > last) & (idx < nxt))
+
+
+def _runs(planted: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Per frame (``(F, 2)``): start of the current or previous contact run (-1 if none),
+    and start of the next run at or after the frame (F if none)."""
+    n = planted.shape[0]
+    idx = np.arange(n)[:, None]
+    start = planted & ~np.vstack((np.zeros((1, 2), bool), planted[:-1]))
+    prev = np.maximum.accumulate(np.where(start, idx, -1), axis=0)
+    nxt = np.minimum.accumulate(np.where(start, idx, n)[::-1], axis=0)[::-1]
+    return prev, nxt
+
+
+def _last_planted(planted: NDArray[np.bool_]) -> NDArray[np.int64]:
+    idx = np.arange(planted.shape[0])[:, None]
+    return np.maximum.accumulate(np.where(planted, idx, -1), axis=0)
+
+
+def weights_and_anchors(planted: NDArray[np.bool_], ramp: int = RAMP_FRAMES
+                        ) -> tuple[Array, NDArray[np.int64]]:
+    """``(F, 2)`` planted weights in [0, 1] and the frame each weight anchors to."""
+    n = planted.shape[0]
+    prev, nxt = _runs(planted)
+    last = _last_planted(planted)
+    idx = np.arange(n)[:, None]
+    after = np.where(last >= 0, idx - last, n)  # frames since the last planted frame
+    before = nxt - idx  # frames until the next contact starts
+    w_after = vec.smoothstep5(1.0 - after / (ramp + 1.0))
+    w_before = vec.smoothstep5(1.0 - before / (ramp + 1.0))
+    use_next = (before < after) | (prev < 0)
+    anchor = np.where(planted, prev, np.where(use_next, np.minimum(nxt, n - 1), prev))
+    w = np.where(planted, 1.0, np.where(use_next, w_before, w_after))
+    return np.where(anchor >= 0, w, 0.0), np.maximum(anchor, 0)
+
+
+def plan(free_toe_base_m: Array, planted: NDArray[np.bool_], start_m: Array | None = None,
+         ramp: int = RAMP_FRAMES) -> FootTargets:
+    """Foot targets for a clip: ``free_toe_base_m`` ``(..., F, 2, 3)`` is the scaled,
+    uncorrected ball of each foot on the character(s); ``start_m`` ``(..., 2, 3)``, if
+    given, is where the current motion has the feet: a contact under way at frame 0
+    stays there (so the strike starts from the planted feet it was blended from)."""
+    w, anchor = weights_and_anchors(planted, ramp)
+    side = np.arange(2)[None, :]
+    pos = free_toe_base_m[..., anchor, side, :]
+    if start_m is not None:
+        first = planted[0][None, :] & (anchor == 0)
+        pos = np.where(first[..., None], np.asarray(start_m)[..., None, :, :], pos)
+    return FootTargets(pos, np.broadcast_to(w, pos.shape[:-1]))
+
+
+def toe_bases(gpos_m: Array) -> Array:
+    """``(..., 2, 3)`` balls of the feet from joint positions."""
+    return gpos_m[..., bd.TOE_BASES, :]

@@ -1,0 +1,111 @@
+"""One strike adapted onto one or many characters: scale, plant the feet, hit the target.
+
+This is the paper's motion-adaptation module end to end for a clip the search
+picked (already turned and moved into the fighter's root frame, on the actor):
+encode once, decode onto the character(s) with the feet planned from the contacts,
+then solve frame by frame towards p(t) + d(t), d interpolated from 0 at the start
+of the strike (for kicks: when the kicking foot leaves the floor) to X - M(t_c) at
+contact and back to 0 by the end (kicks: before the foot lands again).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from server.adapt import decode as dc
+from server.adapt import feet as ft
+from server.adapt import solve as sv
+from server.adapt.body import Body
+from server.adapt.representation import Rep
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Strike:
+    """An adapted strike, leading axes = the bodies' (characters), then frames.
+
+    Attributes:
+        lrot, lpos_m: ``(..., F, J, 4)``, ``(..., F, J, 3)`` local transforms for a BVH.
+        gpos_m: ``(..., F, J, 3)`` world joint positions.
+        effector: strike joint index; contact_frame: the contact frame.
+        residual_m: ``(...)`` strike point to target at contact; reachable: ``(...)``.
+        parts: ``(..., F)`` body parts the solver used per frame (0 = not solved).
+        window: (first, last) frame the displacement d(t) is non-zero on.
+    """
+
+    lrot: Array
+    lpos_m: Array
+    gpos_m: Array
+    effector: int
+    contact_frame: int
+    residual_m: Array
+    reachable: NDArray[np.bool_]
+    parts: NDArray[np.int64]
+    window: tuple[int, int]
+
+
+def window(order: str, planted: NDArray[np.bool_], contact: int) -> tuple[int, int]:
+    """First and last frame of d(t): a kick's, between its foot's lift-off and landing."""
+    n = planted.shape[0]
+    if not order.startswith("kick"):
+        return 0, n - 1
+    foot = planted[:, 0 if order.endswith("left") else 1]
+    before = np.flatnonzero(foot[:contact])
+    after = np.flatnonzero(foot[contact:])
+    start = int(before[-1]) if before.size else 0
+    end = contact + int(after[0]) if after.size else n - 1
+    return start, max(end, contact)
+
+
+def plan_feet(rep: Rep, body: Body, planted: NDArray[np.bool_],
+              start_feet_m: Array | None = None) -> dc.FootTargets:
+    """Foot targets of a clip on ``body`` (see ``feet.plan``)."""
+    free = dc.decode(rep, body)
+    return ft.plan(ft.toe_bases(free.gpos_m), planted, start_feet_m)
+
+
+def support_side(order: str, planted: NDArray[np.bool_], first: int, last: int) -> int:
+    """The support foot (0 left, 1 right): a kick's other foot; for a punch, the foot
+    planted longest during the strike."""
+    if order.startswith("kick"):
+        return 1 if order.endswith("left") else 0
+    return int(np.argmax(planted[first : last + 1].sum(axis=0)))
+
+
+def adapt(rep: Rep, planted: NDArray[np.bool_], body: Body, order: str, target_m: Array,
+          contact: int, start_feet_m: Array | None = None, support: int | None = None
+          ) -> Strike:
+    """Adapt a clip (``rep`` ``(F,)``, contacts ``(F, 2)``) onto ``body`` so the
+    strike of ``order`` hits
+    ``target_m`` (``(3,)`` or ``(*B, 3)``, root frame) at frame ``contact``; ``body``
+    of shape ``()`` or ``(C,)`` (C characters). ``support`` (0 left, 1 right; default
+    from ``support_side``) is held planted from the first to the last solved frame."""
+    body = body.per_character(1) if body.shape else body
+    first, last = window(order, planted, contact)
+    support = support_side(order, planted, first, last) if support is None else support
+    planted = planted.copy()
+    planted[first : last + 1, support] = True  # the support foot holds for the whole strike
+    posed = dc.decode(rep, body, plan_feet(rep, body, planted, start_feet_m))
+    c = sv.chain(order)
+    w = sv.displacement_weights(rep.shape[0], first, contact, last)
+    eff = posed.gpos_m[..., c.effector, :]
+    d_c = np.asarray(target_m, dtype=np.float64)[..., None, :] - eff[..., contact:contact + 1, :]
+    active = np.flatnonzero(w > 0.0)
+    sub = dc.Posed(posed.gpos_m[..., active, :, :], posed.grot[..., active, :, :],
+                   posed.swivel[..., active, :, :])
+    solved = sv.solve(sub, body, order,
+                      eff[..., active, :] + w[active, None] * d_c)
+    g, r, s = posed.gpos_m.copy(), posed.grot.copy(), posed.swivel.copy()
+    g[..., active, :, :], r[..., active, :, :] = solved.posed.gpos_m, solved.posed.grot
+    s[..., active, :, :] = solved.posed.swivel
+    out = dc.Posed(g, r, s)
+    parts = np.zeros(g.shape[:-2], dtype=np.int64)
+    parts[..., active] = solved.parts
+    lrot, lpos = dc.local(out, body)
+    res = np.linalg.norm(g[..., contact, c.effector, :] - np.asarray(target_m), axis=-1)
+    return Strike(lrot, lpos, g, c.effector, contact, res, res < sv.REACHED_M, parts,
+                  (first, last))
