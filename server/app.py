@@ -180,6 +180,7 @@ class Server:
                 host=cfg.host,
                 port=cfg.dtrack_port,
                 body_names={t.dtrack_head_id: t.head_body},
+                calibration=calibration.preset(t.dtrack_calibration),
                 clock=self.now_s,
             )
             self.dtrack_port = (await dt.start())[1]

@@ -27,7 +27,8 @@ class ConfigError(ValueError):
 class TrackingConfig:
     head_body: str = "head"  # OSC body name (/tracker/<body>/pose) of the user's head
     dtrack_head_id: int = 0  # DTrack 6d body id of the head (ids count from 0 on the wire)
-    calibration: str = "identity"  # "identity" or "dtrack-room" (Z up, mm)
+    calibration: str = "identity"  # OSC and VRPN poses: "identity" or "dtrack-room" (Z up, mm)
+    dtrack_calibration: str = "dtrack-room"  # DTrack's own UDP output (Z up, mm by default)
     osc_quat_order: str = "xyzw"  # "wxyz" for bridges that send w first
     lost_after_s: float = 0.5  # no head frame for this long: tracking lost
     guard_after_s: float = 2.0  # lost for this long: back to guard

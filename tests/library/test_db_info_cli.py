@@ -6,11 +6,23 @@ import sys
 
 
 def test_db_info_json_lists_the_library() -> None:
-    out = subprocess.run([sys.executable, "-m", "server.cli", "db", "info", "--json"],
-                         capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "server.cli", "db", "info", "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     clips = json.loads(out)["clips"]
     for c in clips:
-        assert {"name", "type", "side", "frames", "frame_time_s", "strike_joint", "contact_frame"} <= set(c)
+        assert {
+            "name",
+            "type",
+            "side",
+            "frames",
+            "frame_time_s",
+            "strike_joint",
+            "contact_frame",
+        } <= set(c)
         assert c["type"] in ("kick", "punch", "guard", "step")
         assert c["side"] in ("left", "right", None)
     strikes = [c for c in clips if c["type"] in ("kick", "punch")]
@@ -19,4 +31,6 @@ def test_db_info_json_lists_the_library() -> None:
         for side in ("left", "right"):
             assert len([c for c in strikes if c["type"] == kind and c["side"] == side]) >= 4
     assert all(0 < c["contact_frame"] < c["frames"] for c in strikes)
-    assert {"guard", "step-forward", "step-back", "step-left", "step-right"} <= {c["name"] for c in clips}
+    assert {"guard", "step-forward", "step-back", "step-left", "step-right"} <= {
+        c["name"] for c in clips
+    }
