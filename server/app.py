@@ -31,7 +31,7 @@ from server.input import calibration
 from server.input.dtrack_server import DTrackInput
 from server.input.osc_server import OscInput
 from server.input.rejects import RejectCounter
-from server.input.samples import CharacterCommand, OrderCommand, PoseSample
+from server.input.samples import CharacterCommand, MarkersSample, OrderCommand, PoseSample
 from server.input.vrpn import VrpnTrackerClient
 from server.motion.characters import Character
 from server.output.api import create_app
@@ -62,6 +62,7 @@ class Server:
         self.stream = Broadcaster()
         self.supervisors = Broadcaster()
         self._samples: deque[PoseSample] = deque(maxlen=4096)
+        self._markers: deque[MarkersSample] = deque(maxlen=64)
         self._requests: deque[_Request] = deque(maxlen=1024)
         self.lateness_s: deque[float] = deque(maxlen=3600)
         self.ticks = 0
@@ -80,6 +81,9 @@ class Server:
         if sample.body == self.cfg.tracking.head_body:
             self._samples.append(sample)
 
+    def on_markers(self, sample: MarkersSample) -> None:
+        self._markers.append(sample)
+
     def on_command(self, cmd: OrderCommand | CharacterCommand) -> None:
         kind, value = (
             ("order", cmd.order) if isinstance(cmd, OrderCommand) else ("character", cmd.name)
@@ -97,6 +101,8 @@ class Server:
     def _drain(self, now_s: float) -> None:
         while self._samples:
             self.world.offer_sample(self._samples.popleft())
+        while self._markers:
+            self.world.offer_markers(self._markers.popleft())
         while self._requests:
             req = self._requests.popleft()
             if req.kind == "order":
@@ -177,6 +183,7 @@ class Server:
             dt = DTrackInput(
                 self.on_sample,
                 self.rejects,
+                on_markers=self.on_markers,
                 host=cfg.host,
                 port=cfg.dtrack_port,
                 body_names={t.dtrack_head_id: t.head_body},

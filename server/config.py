@@ -33,6 +33,14 @@ class TrackingConfig:
     lost_after_s: float = 0.5  # no head frame for this long: tracking lost
     guard_after_s: float = 2.0  # lost for this long: back to guard
     max_speed_m_s: float = 6.0  # faster head jumps are tracker glitches (teleports)
+    target_from: str = "head"  # the strike target: "head" (body position) or "markers"
+    # ("markers": the centroid of the DTrack 3d markers on the head, as in the paper)
+
+    def __post_init__(self) -> None:
+        if self.target_from not in ("head", "markers"):
+            raise ConfigError(
+                f"tracking.target_from must be 'head' or 'markers', got {self.target_from!r}"
+            )
 
 
 @dataclass(frozen=True)

@@ -92,8 +92,14 @@ def builtin_library() -> ClipLibrary:
     actor = characters.load(Path(str(resources.files("server.library") / "actor.json")))
     entries = {
         info.name: ClipEntry(
-            info.name, catalog.load_motion(info.name), info.type, info.side, info.contact_frame,
-            info.strike_joint, info.support_joint, info.level,
+            info.name,
+            catalog.load_motion(info.name),
+            info.type,
+            info.side,
+            info.contact_frame,
+            info.strike_joint,
+            info.support_joint,
+            info.level,
         )
         for info in catalog.load_catalog()
     }

@@ -149,6 +149,13 @@ class Fighter:
         else:
             self.state = State.GUARD
 
+    def place(self, root_m: NDArray[np.float64], yaw_rad: float, now_s: float) -> None:
+        """Stand somewhere else at once (only before the fighter is seen to move)."""
+        self.root_m, self.yaw_rad = np.array(root_m, dtype=np.float64), yaw_rad
+        self.playing = self._start("guard", now_s, yaw_rad, fade=False)
+        self._last_pose = None
+        self._fade = None
+
     def can_strike(self) -> str | None:
         """None if a strike may start now, else the reason it may not."""
         if self.state in (State.STRIKING, State.RETRACTING):

@@ -20,12 +20,13 @@ from numpy.typing import NDArray
 
 from protocol import frame as wire
 from protocol.messages import Event
+from server.behaviour import locomotion
 from server.behaviour.clips import ClipLibrary
 from server.behaviour.fighter import Fighter, State
 from server.behaviour.strike import StrikePlan, plan_strike
 from server.behaviour.tracking import HeadTracker
 from server.config import Config
-from server.input.samples import PoseSample
+from server.input.samples import MarkersSample, PoseSample
 from server.motion import kinematics, quat
 from server.motion.characters import Character
 
@@ -92,6 +93,8 @@ class World:
         self._events: list[Event] = []
         self._skeleton_changed: list[int] = []
         self._was_lost = True
+        self._placed = False
+        self._markers: MarkersSample | None = None
         self.last_strike: dict[str, Any] | None = None
 
     def _character(self, name: str) -> Character:
@@ -104,6 +107,18 @@ class World:
     def offer_sample(self, sample: PoseSample) -> bool:
         return self.tracker.offer(sample)
 
+    def offer_markers(self, sample: MarkersSample) -> None:
+        if sample.pos_m.shape[0]:
+            self._markers = sample
+
+    def _target_now(self, now_s: float) -> NDArray[np.float64] | None:
+        """Where the strike should land if ordered now: the head, or its markers' centroid."""
+        m = self._markers
+        if self.cfg.tracking.target_from == "markers":
+            fresh = m is not None and now_s - m.t_s <= self.cfg.tracking.lost_after_s
+            return np.mean(m.pos_m, axis=0) if fresh and m is not None else None
+        return None if self.tracker.pos_m is None else np.array(self.tracker.pos_m)
+
     def order(self, order: str, now_s: float, fighter_id: int | None = None) -> Answer:
         """A supervisor's order: accepted (the head is frozen as the target) or refused."""
         fid = self._fighter_id(fighter_id)
@@ -113,9 +128,9 @@ class World:
                 Event("order_refused", now_s, fighter_id=fid, order=order, reason=reason)
             )
             return Answer(False, reason=reason)
-        assert self.tracker.pos_m is not None
+        target = self._target_now(now_s)
+        assert target is not None
         oid = next(self._order_ids)
-        target = np.array(self.tracker.pos_m)
         self.target_m = target
         fighter = self.fighters[fid]
         target_root = quat.apply(
@@ -136,7 +151,7 @@ class World:
             return f"no fighter {fid}"
         if fid in self._pending:
             return "a strike is being prepared"
-        if self.tracker.is_lost(now_s):
+        if self.tracker.is_lost(now_s) or self._target_now(now_s) is None:
             return "tracking lost: no target"
         return self.fighters[fid].can_strike()
 
@@ -171,9 +186,20 @@ class World:
         return out
 
     def _tracking_events(self, now_s: float, lost: bool) -> None:
+        if not lost and not self._placed:
+            self._placed = True
+            self._place_fighters(now_s)
         if lost != self._was_lost:
             self._events.append(Event("tracking_lost" if lost else "tracking_ok", now_s))
             self._was_lost = lost
+
+    def _place_fighters(self, now_s: float) -> None:
+        """The paper's start: each fighter 2 m in front of the user, side by side if several."""
+        assert self.tracker.pos_m is not None
+        for k, fighter in enumerate(self.fighters.values()):
+            root, yaw = locomotion.start_pose(self.tracker.pos_m)
+            side = quat.apply(quat.yaw_rotation(yaw), np.array([1.0, 0.0, 0.0]))
+            fighter.place(root + side * 1.2 * (k - (len(self.fighters) - 1) / 2), yaw, now_s)
 
     def _start_ready_strike(self, fid: int, fighter: Fighter, now_s: float) -> None:
         pending = self._pending.get(fid)

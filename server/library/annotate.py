@@ -217,18 +217,31 @@ def _strike(kind: str, k: int, ev: _Evidence, jm: JointMap, margin: float) -> An
     if kind == "punch" and move[1] > np.hypot(move[0], move[2]):
         notes.append("rising strike (moves up more than out)")
     return Annotation(
-        type=kind, side=side, strike_joint=jm.strike_joint(kind, side), contact_frame=cf,
+        type=kind,
+        side=side,
+        strike_joint=jm.strike_joint(kind, side),
+        contact_frame=cf,
         support_joint=jm.names[f"toe_{other}"] if kind == "kick" else None,
-        actor_height_m=ev.height_m, level=level_of(height / ev.height_m), confidence=margin,
-        notes=tuple(notes), contact_frames=tuple(int(f) for f in peaks), contact_height_m=height,
+        actor_height_m=ev.height_m,
+        level=level_of(height / ev.height_m),
+        confidence=margin,
+        notes=tuple(notes),
+        contact_frames=tuple(int(f) for f in peaks),
+        contact_height_m=height,
     )
 
 
 def _block(k: int, ev: _Evidence, jm: JointMap, held_s: float, margin: float) -> Annotation:
     top = int(np.argmax(ev.positions[:, jm[EFFECTORS[k]], 1]))
     return Annotation(
-        type="guard", side=SIDES[k % 2], strike_joint=None, contact_frame=top, support_joint=None,
-        actor_height_m=ev.height_m, level=None, confidence=margin,
+        type="guard",
+        side=SIDES[k % 2],
+        strike_joint=None,
+        contact_frame=top,
+        support_joint=None,
+        actor_height_m=ev.height_m,
+        level=None,
+        confidence=margin,
         notes=(f"high block: {SIDES[k % 2]} fist held above the head for {held_s:.2f} s",),
         contact_frames=(top,),
     )
@@ -255,8 +268,15 @@ def _punch_or_block(ev: _Evidence, jm: JointMap) -> Annotation | None:
 
 def _still(kind: str, ev: _Evidence, side: str | None, margin: float, note: str) -> Annotation:
     return Annotation(
-        type=kind, side=side, strike_joint=None, contact_frame=None, support_joint=None,
-        actor_height_m=ev.height_m, level=None, confidence=margin, notes=(note,),
+        type=kind,
+        side=side,
+        strike_joint=None,
+        contact_frame=None,
+        support_joint=None,
+        actor_height_m=ev.height_m,
+        level=None,
+        confidence=margin,
+        notes=(note,),
     )
 
 

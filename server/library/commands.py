@@ -25,8 +25,10 @@ def _run(args: argparse.Namespace) -> int:
     for c in clips:
         side = c.side or "-"
         contact = "-" if c.contact_frame is None else str(c.contact_frame)
-        print(f"{c.name:20s} {c.type:6s} {side:6s} {c.frames:4d} frames  contact {contact:>3s}  "
-              f"{c.strike_joint or ''}")
+        print(
+            f"{c.name:20s} {c.type:6s} {side:6s} {c.frames:4d} frames  contact {contact:>3s}  "
+            f"{c.strike_joint or ''}"
+        )
     return 0
 
 

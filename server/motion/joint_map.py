@@ -32,7 +32,16 @@ from server.motion.skeleton import Skeleton
 
 CENTRAL_ROLES = ("hips", "spine", "chest", "neck", "head")
 LIMB_ROLES = (
-    "clavicle", "shoulder", "elbow", "wrist", "fist", "hip", "knee", "ankle", "toe", "toe_tip",
+    "clavicle",
+    "shoulder",
+    "elbow",
+    "wrist",
+    "fist",
+    "hip",
+    "knee",
+    "ankle",
+    "toe",
+    "toe_tip",
 )
 SIDES = ("left", "right")
 ROLES: tuple[str, ...] = CENTRAL_ROLES + tuple(f"{r}_{s}" for s in SIDES for r in LIMB_ROLES)
@@ -211,20 +220,30 @@ def leg_length_m(
     skeleton: Skeleton, jm: JointMap, positions: NDArray[np.float64] | None = None
 ) -> float:
     """Mean of the two legs' hip -> knee -> ankle lengths, metres."""
-    return float(np.mean([
-        chain_length_m(skeleton, jm, [f"hip_{s}", f"knee_{s}", f"ankle_{s}"], positions)
-        for s in SIDES
-    ]))
+    return float(
+        np.mean(
+            [
+                chain_length_m(skeleton, jm, [f"hip_{s}", f"knee_{s}", f"ankle_{s}"], positions)
+                for s in SIDES
+            ]
+        )
+    )
 
 
 def arm_length_m(
     skeleton: Skeleton, jm: JointMap, positions: NDArray[np.float64] | None = None
 ) -> float:
     """Mean of the two arms' shoulder -> elbow -> wrist lengths, metres."""
-    return float(np.mean([
-        chain_length_m(skeleton, jm, [f"shoulder_{s}", f"elbow_{s}", f"wrist_{s}"], positions)
-        for s in SIDES
-    ]))
+    return float(
+        np.mean(
+            [
+                chain_length_m(
+                    skeleton, jm, [f"shoulder_{s}", f"elbow_{s}", f"wrist_{s}"], positions
+                )
+                for s in SIDES
+            ]
+        )
+    )
 
 
 #: Hip-joint-to-ankle length as a fraction of standing height (anthropometric tables put

@@ -24,7 +24,9 @@ def at_frame(motion: Motion, frame: float) -> Pose:
     if motion.n_frames == 1 or a == 0.0:
         return motion.root_pos_m[i].copy(), motion.lrot[i].copy()
     root = (1.0 - a) * motion.root_pos_m[i] + a * motion.root_pos_m[i + 1]
-    return root, quat.slerp(motion.lrot[i], motion.lrot[i + 1], np.full(motion.skeleton.n_joints, a))
+    return root, quat.slerp(
+        motion.lrot[i], motion.lrot[i + 1], np.full(motion.skeleton.n_joints, a)
+    )
 
 
 def at_time(motion: Motion, t_s: float, *, loop: bool = False) -> Pose:

@@ -207,3 +207,25 @@ def test_with_the_simulated_user_the_fighter_steps_to_keep_in_range() -> None:
     assert np.ptp(roots[:, [0, 2]], axis=0).max() > 0.1  # it moved on the floor
     assert wire.FighterState.MOVING in {f.fighters[0].state for f in frames}
     assert state["fighters"][0]["distance_m"] < 2.0
+
+
+def test_vrpn_tracker_feeds_the_head() -> None:
+    from tests.input.vrpn_server import VrpnTestServer
+
+    async def scenario() -> None:
+        vrpn = VrpnTestServer("Head0")
+        port = await vrpn.start()
+        try:
+            with running(vrpn=(f"Head0@tcp://127.0.0.1:{port}",)) as live:
+                assert not live.server.cfg.replay_enabled  # a tracker is configured
+                await asyncio.wait_for(vrpn.client_ready.wait(), 10)
+                for _ in range(20):
+                    await vrpn.send_pose(0, (0.2, 1.55, -0.1), (0.0, 0.0, 0.0, 1.0))
+                    await asyncio.sleep(0.01)
+                async with httpx.AsyncClient() as http:
+                    state = (await http.get(f"http://127.0.0.1:{live.http_port}/api/state")).json()
+                np.testing.assert_allclose(state["head_m"], [0.2, 1.55, -0.1], atol=1e-9)
+        finally:
+            await vrpn.stop()
+
+    asyncio.run(scenario())

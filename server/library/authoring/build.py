@@ -93,5 +93,3 @@ def build_library(
     text = json.dumps({"clips": entries}, indent=2) + "\n"
     (out / "annotations.json").write_text(text, encoding="utf-8")
     return entries
-
-

@@ -92,8 +92,13 @@ def _solve_arm(skel: Skeleton, tl: Timeline, fist: str, lrot: Array, lpos: Array
     off = skel.offsets_m
     lower = off[hand] + off[skel.index(fist)]
     target = gpos[:, 0] + tl.channels["fist:" + fist]
-    sol = ik.solve(gpos[:, arm], target, np.linalg.norm(off[fore]), np.linalg.norm(lower),
-                   tl.channels["elbow:" + fist])
+    sol = ik.solve(
+        gpos[:, arm],
+        target,
+        np.linalg.norm(off[fore]),
+        np.linalg.norm(lower),
+        tl.channels["elbow:" + fist],
+    )
     par = grot[:, skel.parents[arm]]
     lrot[:, arm], lrot[:, fore] = ik.bone_rotations(
         par, off[fore], lower, _ELBOW_REST_POLE, gpos[:, arm], sol.mid_m, sol.end_m
@@ -153,8 +158,13 @@ def _swing_ik(
     up, knee, ankle = (skel.index(foot + n) for n in ("UpLeg", "Leg", "Foot"))
     off = skel.offsets_m
     target = gpos[:, 0] + tl.channels["ankle:" + foot]
-    sol = ik.solve(gpos[:, up], target, np.linalg.norm(off[knee]), np.linalg.norm(off[ankle]),
-                   tl.channels["knee:" + foot])
+    sol = ik.solve(
+        gpos[:, up],
+        target,
+        np.linalg.norm(off[knee]),
+        np.linalg.norm(off[ankle]),
+        tl.channels["knee:" + foot],
+    )
     lrot[:, up], lrot[:, knee] = ik.bone_rotations(
         grot[:, 0], off[knee], off[ankle], _KNEE_REST_POLE, gpos[:, up], sol.mid_m, sol.end_m
     )
