@@ -121,8 +121,9 @@ class Body:
     def per_character(self, n_axes: int = 1) -> Body:
         """The same bodies with ``n_axes`` unit axes appended (to broadcast over frames)."""
         ones = (1,) * n_axes
-        return Body(self.bone_m.reshape(*self.shape, *ones, J),
-                    self.hips_rest_m.reshape(*self.shape, *ones))
+        return Body(
+            self.bone_m.reshape(*self.shape, *ones, J), self.hips_rest_m.reshape(*self.shape, *ones)
+        )
 
     def __getitem__(self, key: int | slice) -> Body:
         return Body(self.bone_m[key], self.hips_rest_m[key])

@@ -30,6 +30,7 @@ SPINE_FRACTIONS = np.array([0.1, 0.1, 0.12, 0.16])
 
 def _frame(primary: Array, secondary: Array, p_rest: Array, s_rest: Array) -> Array:
     """Quaternions turning the rest pair (``p_rest``, ``s_rest``) onto the world pair."""
+
     def basis(a: Array, b: Array) -> Array:
         a = vec.unit(a)
         b = vec.unit(b - vec.dot(b, a)[..., None] * a)

@@ -1,5 +1,91 @@
-"""Subcommands of this package (none yet)."""
+"""`sparring strike` (search + adaptation, offline) and `sparring bench adapt`."""
 
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+from server.adapt import offline
 from server.cli import Command
+from server.motion import bvh_write, characters, kinematics
+from server.search import commands as search_commands
+from server.search import query
+from server.search.clips import ORDERS
 
-COMMANDS: list[Command] = []
+
+def _configure_strike(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--order", required=True, choices=ORDERS)
+    p.add_argument("--target", required=True, type=search_commands._target,
+                   help="X,Y,Z metres, world (fighter at the origin facing +Z)")
+    p.add_argument("--character", default=characters.DEFAULT_CHARACTER)
+    p.add_argument("--db", help="database file (default: the built-in library, in memory)")
+    p.add_argument("--motions", help="folder of the database's BVH files (default: built-in)")
+    p.add_argument("--out", required=True, help="BVH file to write (metres, Y up)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+
+def strike_report(args: argparse.Namespace) -> dict[str, object]:
+    """Run the pipeline for the parsed arguments, write the BVH, return the report."""
+    char = characters.library()[args.character]
+    db = search_commands.open_database(args.db)
+    posture = search_commands.pose_posture(char, offline.GUARD)
+    t0 = time.perf_counter()
+    res = query.search(db, args.order, args.target, posture, char.height_m)
+    t1 = time.perf_counter()
+    clip = offline.load_clip(res.clip, args.motions)
+    shift = np.asarray(res.align_translation_m)
+    clip = clip.moved(res.align_yaw_rad, shift)
+    t2 = time.perf_counter()
+    out = offline.run(clip, res.start_frame, res.contact_frame, args.order, args.target, char)
+    t3 = time.perf_counter()
+    bvh_write.write(args.out, out.motion)
+    joint = char.strike_joint(args.order)
+    m = out.motion
+    _, gpos = kinematics.forward(m.skeleton, m.lrot[out.contact_frame], m.lpos_m[out.contact_frame])
+    hit = gpos[m.skeleton.index(joint)]
+    support = ("LeftToeBase", "RightToeBase")[out.support]
+    return {
+        "clip": res.clip, "character": char.name, "effector_joint": joint,
+        "support_joint": support, "contact_frame": out.contact_frame,
+        "effector_at_contact_m": [round(float(v), 6) for v in hit],
+        "target_m": [float(v) for v in args.target],
+        "error_m": round(float(np.linalg.norm(hit - args.target)), 6),
+        "reachable": bool(out.strike.reachable), "search_ms": round((t1 - t0) * 1e3, 3),
+        "adapt_us_per_frame": round((t3 - t2) * 1e6 / max(out.strike.lrot.shape[0], 1), 1),
+    }
+
+
+def _run_strike(args: argparse.Namespace) -> int:
+    report = strike_report(args)
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        reach = "" if report["reachable"] else " (out of reach: closest pose)"
+        print(f"{report['clip']} on {report['character']}: error {report['error_m']} m "
+              f"at frame {report['contact_frame']}{reach} -> {args.out}")
+    return 0
+
+
+def _configure_bench(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p.add_argument("--repeat", type=int, default=200, help="timed calls per figure")
+
+
+def _run_bench(args: argparse.Namespace) -> int:
+    from bench import adapt as bench_adapt
+
+    result = bench_adapt.run(args.repeat)
+    print(json.dumps(result, indent=2) if args.json else bench_adapt.table(result))
+    sys.stdout.flush()
+    return 0
+
+
+COMMANDS = [
+    Command(("strike",), "search and adapt a strike offline, write the BVH",
+            _configure_strike, _run_strike),
+    Command(("bench", "adapt"), "benchmark the motion adaptation", _configure_bench, _run_bench),
+]

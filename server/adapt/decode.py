@@ -47,8 +47,10 @@ class FootTargets:
         object.__setattr__(self, "pos_m", np.asarray(self.pos_m, dtype=np.float64))
         object.__setattr__(self, "weight", np.asarray(self.weight, dtype=np.float64))
         if self.pos_m.shape[-2:] != (2, 3) or self.weight.shape != self.pos_m.shape[:-1]:
-            raise ValueError(f"pos_m {self.pos_m.shape} / weight {self.weight.shape}: "
-                             "expected (..., 2, 3) / (..., 2)")
+            raise ValueError(
+                f"pos_m {self.pos_m.shape} / weight {self.weight.shape}: "
+                "expected (..., 2, 3) / (..., 2)"
+            )
         if np.any((self.weight < 0.0) | (self.weight > 1.0)):
             raise ValueError("weights must be in [0, 1]")
 
@@ -69,8 +71,10 @@ class Posed:
 
     def __post_init__(self) -> None:
         s = self.gpos_m.shape[:-2]
-        if self.gpos_m.shape[-2:] != (bd.J, 3) or self.grot.shape != (*s, bd.J, 4) or (
-            self.swivel.shape != (*s, 4, 3)
+        if (
+            self.gpos_m.shape[-2:] != (bd.J, 3)
+            or self.grot.shape != (*s, bd.J, 4)
+            or (self.swivel.shape != (*s, 4, 3))
         ):
             raise ValueError("gpos_m (..., J, 3), grot (..., J, 4), swivel (..., 4, 3) disagree")
 
@@ -129,8 +133,9 @@ def _limbs(rep: Rep, body: Body, gpos: Array, grot: Array, ankles: Array) -> Arr
     a_m, b_m = body.limb_m()
     frames = limb_frames(grot)
     root = gpos[..., bd.LIMB_ROOT, :]
-    wrists = root[..., :2, :] + vec.rotate(frames[..., :2, :], rep.limb_l[..., :2, :]) * (
-        (a_m + b_m)[..., :2, None]
+    wrists = (
+        root[..., :2, :]
+        + vec.rotate(frames[..., :2, :], rep.limb_l[..., :2, :]) * ((a_m + b_m)[..., :2, None])
     )
     ends, _ = limb.reach(root, np.concatenate((wrists, ankles), axis=-2), a_m, b_m)
     swivel = limb.swivel_dir(vec.unit(ends - root), rep.limb_alpha, swivel_refs(frames))

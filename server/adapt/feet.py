@@ -23,8 +23,12 @@ RAMP_FRAMES = 4
 GAP_FRAMES = 3
 
 
-def detect(toe_base_m: Array, dt_s: float, height_m: float = CONTACT_HEIGHT_M,
-           speed_m_s: float = CONTACT_SPEED_M_S) -> NDArray[np.bool_]:
+def detect(
+    toe_base_m: Array,
+    dt_s: float,
+    height_m: float = CONTACT_HEIGHT_M,
+    speed_m_s: float = CONTACT_SPEED_M_S,
+) -> NDArray[np.bool_]:
     """``(F, 2)`` planted flags from ``(F, 2, 3)`` ball-of-foot positions: low above
     the clip's lowest foot and slow horizontally, short lifts closed."""
     floor = np.min(toe_base_m[..., 1])  # captures put their floor anywhere near 0
@@ -60,8 +64,9 @@ def _last_planted(planted: NDArray[np.bool_]) -> NDArray[np.int64]:
     return np.maximum.accumulate(np.where(planted, idx, -1), axis=0)
 
 
-def weights_and_anchors(planted: NDArray[np.bool_], ramp: int = RAMP_FRAMES
-                        ) -> tuple[Array, NDArray[np.int64]]:
+def weights_and_anchors(
+    planted: NDArray[np.bool_], ramp: int = RAMP_FRAMES
+) -> tuple[Array, NDArray[np.int64]]:
     """``(F, 2)`` planted weights in [0, 1] and the frame each weight anchors to."""
     n = planted.shape[0]
     prev, nxt = _runs(planted)
@@ -77,8 +82,12 @@ def weights_and_anchors(planted: NDArray[np.bool_], ramp: int = RAMP_FRAMES
     return np.where(anchor >= 0, w, 0.0), np.maximum(anchor, 0)
 
 
-def plan(free_toe_base_m: Array, planted: NDArray[np.bool_], start_m: Array | None = None,
-         ramp: int = RAMP_FRAMES) -> FootTargets:
+def plan(
+    free_toe_base_m: Array,
+    planted: NDArray[np.bool_],
+    start_m: Array | None = None,
+    ramp: int = RAMP_FRAMES,
+) -> FootTargets:
     """Foot targets for a clip: ``free_toe_base_m`` ``(..., F, 2, 3)`` is the scaled,
     uncorrected ball of each foot on the character(s); ``start_m`` ``(..., 2, 3)``, if
     given, is where the current motion has the feet: a contact under way at frame 0

@@ -41,9 +41,7 @@ def swivel_dir(axis: Array, alpha: Array, ref_world: Array) -> Array:
     return np.cos(alpha)[..., None] * r + np.sin(alpha)[..., None] * s
 
 
-def reach(
-    root: Array, target: Array, a_m: Array, b_m: Array
-) -> tuple[Array, NDArray[np.bool_]]:
+def reach(root: Array, target: Array, a_m: Array, b_m: Array) -> tuple[Array, NDArray[np.bool_]]:
     """The end point nearest ``target`` that the limb can reach, and whether it is exact.
 
     Clamped to ``[|a - b|, MAX_STRETCH (a + b)]`` from the root along the same line.

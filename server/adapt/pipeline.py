@@ -61,8 +61,9 @@ def window(order: str, planted: NDArray[np.bool_], contact: int) -> tuple[int, i
     return start, max(end, contact)
 
 
-def plan_feet(rep: Rep, body: Body, planted: NDArray[np.bool_],
-              start_feet_m: Array | None = None) -> dc.FootTargets:
+def plan_feet(
+    rep: Rep, body: Body, planted: NDArray[np.bool_], start_feet_m: Array | None = None
+) -> dc.FootTargets:
     """Foot targets of a clip on ``body`` (see ``feet.plan``)."""
     free = dc.decode(rep, body)
     return ft.plan(ft.toe_bases(free.gpos_m), planted, start_feet_m)
@@ -76,9 +77,16 @@ def support_side(order: str, planted: NDArray[np.bool_], first: int, last: int) 
     return int(np.argmax(planted[first : last + 1].sum(axis=0)))
 
 
-def adapt(rep: Rep, planted: NDArray[np.bool_], body: Body, order: str, target_m: Array,
-          contact: int, start_feet_m: Array | None = None, support: int | None = None
-          ) -> Strike:
+def adapt(
+    rep: Rep,
+    planted: NDArray[np.bool_],
+    body: Body,
+    order: str,
+    target_m: Array,
+    contact: int,
+    start_feet_m: Array | None = None,
+    support: int | None = None,
+) -> Strike:
     """Adapt a clip (``rep`` ``(F,)``, contacts ``(F, 2)``) onto ``body`` so the
     strike of ``order`` hits
     ``target_m`` (``(3,)`` or ``(*B, 3)``, root frame) at frame ``contact``; ``body``
@@ -93,12 +101,14 @@ def adapt(rep: Rep, planted: NDArray[np.bool_], body: Body, order: str, target_m
     c = sv.chain(order)
     w = sv.displacement_weights(rep.shape[0], first, contact, last)
     eff = posed.gpos_m[..., c.effector, :]
-    d_c = np.asarray(target_m, dtype=np.float64)[..., None, :] - eff[..., contact:contact + 1, :]
+    d_c = np.asarray(target_m, dtype=np.float64)[..., None, :] - eff[..., contact : contact + 1, :]
     active = np.flatnonzero(w > 0.0)
-    sub = dc.Posed(posed.gpos_m[..., active, :, :], posed.grot[..., active, :, :],
-                   posed.swivel[..., active, :, :])
-    solved = sv.solve(sub, body, order,
-                      eff[..., active, :] + w[active, None] * d_c)
+    sub = dc.Posed(
+        posed.gpos_m[..., active, :, :],
+        posed.grot[..., active, :, :],
+        posed.swivel[..., active, :, :],
+    )
+    solved = sv.solve(sub, body, order, eff[..., active, :] + w[active, None] * d_c)
     g, r, s = posed.gpos_m.copy(), posed.grot.copy(), posed.swivel.copy()
     g[..., active, :, :], r[..., active, :, :] = solved.posed.gpos_m, solved.posed.grot
     s[..., active, :, :] = solved.posed.swivel
@@ -107,5 +117,4 @@ def adapt(rep: Rep, planted: NDArray[np.bool_], body: Body, order: str, target_m
     parts[..., active] = solved.parts
     lrot, lpos = dc.local(out, body)
     res = np.linalg.norm(g[..., contact, c.effector, :] - np.asarray(target_m), axis=-1)
-    return Strike(lrot, lpos, g, c.effector, contact, res, res < sv.REACHED_M, parts,
-                  (first, last))
+    return Strike(lrot, lpos, g, c.effector, contact, res, res < sv.REACHED_M, parts, (first, last))

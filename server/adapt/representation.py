@@ -75,8 +75,14 @@ class Rep:
     def take(self, index: NDArray[np.int64] | int | slice) -> Rep:
         """The poses at ``index`` along the first leading axis (frames, usually)."""
         u = self.spine_u if self.spine_u.ndim == 1 else self.spine_u[index]
-        return Rep(self.root_n[index], self.rot[index], self.spine_n[index], u,
-                   self.limb_l[index], self.limb_alpha[index])
+        return Rep(
+            self.root_n[index],
+            self.rot[index],
+            self.spine_n[index],
+            u,
+            self.limb_l[index],
+            self.limb_alpha[index],
+        )
 
 
 def limb_frames(grot: Array) -> Array:

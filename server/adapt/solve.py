@@ -28,9 +28,11 @@ from server.adapt.decode import Posed, swing_limbs
 Array = NDArray[np.float64]
 Index = NDArray[np.int64]
 ORDERS = ("punch-left", "punch-right", "kick-left", "kick-right")
-TOLERANCE_M = 1e-4
-REACHED_M = 1e-3
-MAX_ITERATIONS = 12
+TOLERANCE_M = 5e-4
+REACHED_M = 0.01  # the hit criterion
+MAX_ITERATIONS = 40
+#: Stop once no pose gains this much in an iteration (an unreachable one sits at its limits).
+STALL_M = 2e-5
 _ALL = np.arange(bd.J)
 
 
@@ -57,15 +59,22 @@ def chain(order: str) -> Chain:
     k = ORDERS.index(order)
     if k < 2:
         clav = int(bd.RIGID_UPPER[1 + k])
-        return Chain(k, int(bd.FISTS[k]), np.array([bd.LIMB_END[k], bd.FISTS[k]]),
-                     (clav, np.arange(clav, clav + 5), np.deg2rad(25.0)),
-                     (int(bd.SPINE[1]), np.arange(1, 16), np.deg2rad(40.0)))
+        return Chain(
+            k,
+            int(bd.FISTS[k]),
+            np.array([bd.LIMB_END[k], bd.FISTS[k]]),
+            (clav, np.arange(clav, clav + 5), np.deg2rad(25.0)),
+            (int(bd.SPINE[1]), np.arange(1, 16), np.deg2rad(40.0)),
+        )
     s, o = k - 2, 3 - k  # kicking side, support side
     sup_leg = np.arange(int(bd.LIMB_ROOT[2 + o]), int(bd.LIMB_ROOT[2 + o]) + 5)
-    return Chain(k, int(bd.TOE_TIPS[s]),
-                 np.array([bd.LIMB_END[k], bd.TOE_BASES[s], bd.TOE_TIPS[s]]),
-                 (int(sup_leg[0]), _but(*sup_leg), np.deg2rad(35.0)),
-                 (int(sup_leg[2]), _but(*sup_leg[2:]), np.deg2rad(20.0)))
+    return Chain(
+        k,
+        int(bd.TOE_TIPS[s]),
+        np.array([bd.LIMB_END[k], bd.TOE_BASES[s], bd.TOE_TIPS[s]]),
+        (int(sup_leg[0]), _but(*sup_leg), np.deg2rad(35.0)),
+        (int(sup_leg[2]), _but(*sup_leg[2:]), np.deg2rad(20.0)),
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,12 +110,15 @@ def _iterate(p: Posed, body: Body, c: Chain, target: Array) -> tuple[Array, Arra
     qi[..., 3] = 1.0
     qo = qi.copy()
     p0 = np.broadcast_to(p.gpos_m[..., c.outer[0], :], target.shape)
+    before = np.full(shape, np.inf)
     for _ in range(MAX_ITERATIONS):
         pivot, root, h = _state(p, c, qi, qo)
         end, _ = limb.reach(root, target - h, a_m, b_m)
         strike = end + h
-        if np.all(vec.norm(strike - target) < TOLERANCE_M):
+        res = vec.norm(strike - target)
+        if np.all((res < TOLERANCE_M) | (before - res < STALL_M)):
             break
+        before = res
         dq = _align(pivot, strike, target)
         qinv = qo * np.array([-1.0, -1, -1, 1])
         qi = vec.clamp_angle(vec.qmul(vec.qmul(vec.qmul(qinv, dq), qo), qi), c.inner[2])

@@ -1,0 +1,116 @@
+"""The whole strike offline: guard at the origin -> search -> adaptation -> guard.
+
+Used by ``sparring strike`` and the accuracy tests. The fighter stands in the
+built-in guard on the character, at the origin, facing +Z; the search picks a clip
+and the yaw/shift that aligns it to that posture; the clip is encoded on the actor
+(or on a capture's own body, through its joint map), adapted onto the character
+with its feet planted where the guard has them, and joined to the guard before
+and after by inertialisation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from server.adapt import blend, capture, feet, pipeline
+from server.adapt import body as bd
+from server.adapt import representation as rp
+from server.motion import bvh, joint_map, kinematics, quat, units
+from server.motion.characters import Character
+from server.motion.motion import Motion
+
+Array = NDArray[np.float64]
+GUARD = "guard"
+LEAD_FRAMES = 10
+TAIL_FRAMES = 15
+
+
+@dataclass(frozen=True, eq=False)
+class Clip:
+    """A source clip on the humanoid topology: poses, contacts, its body."""
+
+    gpos_m: Array
+    grot: Array
+    body: bd.Body
+    frame_time_s: float
+
+    def planted(self) -> NDArray[np.bool_]:
+        return feet.detect(feet.toe_bases(self.gpos_m), self.frame_time_s)
+
+    def moved(self, yaw_rad: float, shift_m: Array) -> Clip:
+        """The clip turned by ``yaw_rad`` about +Y, then shifted (the search's alignment)."""
+        q = quat.yaw_rotation(np.float64(yaw_rad))
+        g = quat.apply(q, self.gpos_m) + np.asarray(shift_m) * np.array([1.0, 0, 1])
+        return Clip(g, quat.mul(q, self.grot), self.body, self.frame_time_s)
+
+
+def clip_of(motion: Motion) -> Clip:
+    """A humanoid motion as is, or a capture through its detected joint map."""
+    if motion.skeleton.names == bd.reference_skeleton().names:
+        grot, gpos = kinematics.forward(motion.skeleton, motion.lrot, motion.lpos_m)
+        return Clip(gpos, grot, bd.body_of(motion.skeleton), motion.frame_time_s)
+    gpos, grot, body = capture.to_humanoid(motion, joint_map.detect(motion.skeleton))
+    return Clip(gpos, grot, body, motion.frame_time_s)
+
+
+def load_clip(name: str, folder: str | None) -> Clip:
+    """Clip ``name`` from the built-in library, or ``folder/name.bvh`` (any unit)."""
+    if folder is None:
+        from server.library import catalog
+
+        return clip_of(catalog.load_motion(name))
+    path = Path(folder) / f"{name}.bvh"
+    return clip_of(bvh.read(path, scale=units.guess_scale_file(path)))
+
+
+def guard_on(character: Character, n_frames: int) -> tuple[Array, Array, Array]:
+    """The built-in guard's first frames on ``character``: local rotations, root
+    positions ``(n, 3)``, and the balls of its feet ``(2, 3)``."""
+    g = load_clip(GUARD, None)
+    body = bd.body_of(character.skeleton)
+    rep = rp.encode(g.gpos_m[:n_frames], g.grot[:n_frames], g.body)
+    planted = np.ones((n_frames, 2), dtype=bool)
+    posed = pipeline.dc.decode(rep, body, pipeline.plan_feet(rep, body, planted))
+    lrot, lpos = pipeline.dc.local(posed, body)
+    return lrot, lpos[:, 0], feet.toe_bases(posed.gpos_m[0])
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    motion: Motion
+    strike: pipeline.Strike
+    contact_frame: int
+    support: int
+    start_frame: int
+
+
+def run(
+    clip: Clip, start: int, contact: int, order: str, target_m: Array, character: Character
+) -> Result:
+    """Guard, the clip from ``start`` adapted to hit ``target_m`` at ``contact``, guard."""
+    lead_rot, lead_root, start_feet = guard_on(character, LEAD_FRAMES)
+    planted = clip.planted()
+    support = pipeline.support_side(order, planted, start, contact)
+    _, begin = blend.sync(np.ones((LEAD_FRAMES, 2), bool), 0, planted, support, start)
+    begin = start if begin < 0 or begin >= contact else begin
+    rep = rp.encode(clip.gpos_m[begin:], clip.grot[begin:], clip.body)
+    body = bd.body_of(character.skeleton)
+    s = pipeline.adapt(
+        rep, planted[begin:], body, order, target_m, contact - begin, start_feet, support
+    )
+    dt = clip.frame_time_s
+    blend_s = min(blend.BLEND_S, 0.8 * (contact - begin) * dt)
+    lrot, root = blend.inertialize(
+        lead_rot[-2:], lead_root[-2:], s.lrot, s.lpos_m[:, 0], dt, blend_s
+    )
+    tail_rot, tail_root, _ = guard_on(character, TAIL_FRAMES)
+    tail_root = tail_root + (root[-1] - tail_root[0]) * np.array([1.0, 0, 1])  # guard in place
+    tail_rot, tail_root = blend.inertialize(lrot[-2:], root[-2:], tail_rot, tail_root, dt)
+    all_rot = np.concatenate((lead_rot, lrot, tail_rot))
+    all_root = np.concatenate((lead_root, root, tail_root))
+    motion = Motion.from_root(character.skeleton, all_root, all_rot, dt)
+    return Result(motion, s, LEAD_FRAMES + contact - begin, support, begin)
