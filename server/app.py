@@ -1,8 +1,10 @@
 """Wiring: one asyncio process with the tick, the input edges, the web app and the replay.
 
-The tick is the only writer of the world. Input edges and web handlers append to
-an inbox (samples, or commands with a future for the answer); the tick drains it,
-steps the world, and publishes the frame. Strike planning runs in a worker thread.
+Only the event loop's thread touches the world. Input edges append samples and OSC
+commands to an inbox that the tick drains; web requests (orders, character changes)
+are applied as they arrive, between awaits, so they need no lock and answer at once.
+Strike planning runs in a worker thread; the tick waits a few milliseconds at most for
+a plan submitted since the last tick, so an order is usually struck in the next frame.
 """
 
 from __future__ import annotations
@@ -45,7 +47,6 @@ class _Request:
     kind: str  # "order" | "character"
     value: str
     fighter_id: int | None
-    answer: asyncio.Future[Answer] | None
     source: str
 
 
@@ -88,13 +89,21 @@ class Server:
         kind, value = (
             ("order", cmd.order) if isinstance(cmd, OrderCommand) else ("character", cmd.name)
         )
-        self._requests.append(_Request(kind, value, None, None, cmd.source))
+        self._requests.append(_Request(kind, value, None, cmd.source))
 
     async def request(self, kind: str, value: str, fighter_id: int | None, source: str) -> Answer:
-        """Queue an order or a character change for the next tick and wait for its answer."""
-        fut: asyncio.Future[Answer] = asyncio.get_running_loop().create_future()
-        self._requests.append(_Request(kind, value, fighter_id, fut, source))
-        return await fut
+        """An order or a character change, answered at once.
+
+        The world is only ever touched from the event loop's thread, between awaits, so a
+        request is applied here without waiting for the tick: an order's target is the head
+        as it is now, and its planning starts now, so the next tick can already play it.
+        """
+        return self._apply(_Request(kind, value, fighter_id, source), self.now_s())
+
+    def _apply(self, req: _Request, now_s: float) -> Answer:
+        if req.kind == "order":
+            return self.world.order(req.value, now_s, req.fighter_id)
+        return self.world.set_character(req.value, now_s, req.fighter_id)
 
     # -- tick --------------------------------------------------------------------
 
@@ -104,13 +113,7 @@ class Server:
         while self._markers:
             self.world.offer_markers(self._markers.popleft())
         while self._requests:
-            req = self._requests.popleft()
-            if req.kind == "order":
-                answer = self.world.order(req.value, now_s, req.fighter_id)
-            else:
-                answer = self.world.set_character(req.value, now_s, req.fighter_id)
-            if req.answer is not None and not req.answer.done():
-                req.answer.set_result(answer)
+            self._apply(self._requests.popleft(), now_s)
 
     def step(self, now_s: float) -> None:
         """One tick: inputs in, world forward, frame and messages out."""

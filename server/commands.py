@@ -76,4 +76,24 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = [Command(("serve",), "run the real-time server", _configure, _run)]
+def _configure_latency(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--seconds", type=float, default=30.0, help="measuring time (default 30)")
+    p.add_argument("--clients", type=int, default=10, help="viewers connected (default 10)")
+
+
+def _run_latency(args: argparse.Namespace) -> int:
+    from bench import latency
+
+    return latency.main(args.json, args.seconds, args.clients)
+
+
+COMMANDS = [
+    Command(("serve",), "run the real-time server", _configure, _run),
+    Command(
+        ("bench", "latency"),
+        "measure the live server's latencies",
+        _configure_latency,
+        _run_latency,
+    ),
+]

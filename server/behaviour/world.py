@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable
-from concurrent.futures import Future
+from concurrent.futures import Future, wait
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -203,8 +203,13 @@ class World:
 
     def _start_ready_strike(self, fid: int, fighter: Fighter, now_s: float) -> None:
         pending = self._pending.get(fid)
-        if pending is None or not pending.future.done() or fighter.state == State.MOVING:
+        if pending is None or fighter.state == State.MOVING:
             return  # a step finishes first: strikes start from planted feet
+        if not pending.future.done() and now_s - pending.ordered_s < 1.5 / self.cfg.rate_hz:
+            # A plan ordered since the last tick is usually a millisecond away: worth a short wait.
+            wait([pending.future], timeout=self.cfg.plan_wait_ms / 1e3)
+        if not pending.future.done():
+            return
         del self._pending[fid]
         try:
             plan = pending.future.result()

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-from fastapi import Depends, FastAPI, Header, HTTPException, WebSocket, WebSocketDisconnect
+from fastapi import Depends, FastAPI, Header, HTTPException, Query, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, Field
@@ -76,8 +76,9 @@ def create_app(server: Server) -> FastAPI:
         return server.world.snapshot(server.now_s())
 
     @app.get("/api/health")
-    async def get_health() -> dict[str, Any]:
-        return _health(server)
+    async def get_health(window_s: float = Query(default=60.0, gt=0.0, le=60.0)) -> dict[str, Any]:
+        """Status, rejected input per source, and tick lateness over the last ``window_s``."""
+        return _health(server, window_s)
 
     @app.get("/api/characters")
     async def get_characters() -> list[dict[str, Any]]:
@@ -113,8 +114,9 @@ def _token_ok(server: Server, authorization: str | None) -> bool:
     return secrets.compare_digest(authorization[len("Bearer ") :].encode(), server.token.encode())
 
 
-def _health(server: Server) -> dict[str, Any]:
-    late = np.array(server.lateness_s) * 1e3
+def _health(server: Server, window_s: float) -> dict[str, Any]:
+    n = max(1, int(window_s * server.cfg.rate_hz))
+    late = np.array(server.lateness_s)[-n:] * 1e3
     return {
         "status": "ok",
         "ticks": server.ticks,

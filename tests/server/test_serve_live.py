@@ -19,7 +19,7 @@ from clients.tracker_replay.sender import dtrack_pose_datagram
 from protocol import frame as wire
 from protocol import messages
 
-from .live import Live, running
+from bench.live import Live, running
 
 AUTH = {"Authorization": "Bearer test-token"}
 

@@ -1,11 +1,15 @@
-"""A real server on free loopback ports, run in a thread, for the live tests."""
+"""A real server on free loopback ports, run in a thread: for benchmarks and live tests."""
 
 from __future__ import annotations
 
 import asyncio
 import dataclasses
 import socket
+import subprocess
+import sys
 import threading
+import time
+import urllib.request
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -88,3 +92,67 @@ def running(**overrides: Any) -> Iterator[Live]:
         r.shutdown()
         thread.join(10)
         assert not thread.is_alive(), "the server did not stop"
+
+
+@dataclasses.dataclass
+class Remote:
+    """A server in its own process (so the measuring client does not share its GIL)."""
+
+    process: subprocess.Popen[bytes]
+    http_port: int
+    osc_port: int
+    dtrack_port: int
+
+
+def free_tcp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@contextmanager
+def subprocess_server(
+    *extra: str, token: str = "test-token", timeout_s: float = 30.0
+) -> Iterator[Remote]:
+    """``sparring serve`` on free ports, replay off unless ``extra`` turns it on."""
+    http, osc, dtrack = free_tcp_port(), free_udp_port(), free_udp_port()
+    cmd = [
+        sys.executable,
+        "-m",
+        "server.cli",
+        "serve",
+        "--http-port",
+        str(http),
+        "--osc-port",
+        str(osc),
+        "--dtrack-port",
+        str(dtrack),
+        "--token",
+        token,
+        *(extra or ("--no-replay",)),
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        _wait_healthy(proc, http, timeout_s)
+        yield Remote(proc, http, osc, dtrack)
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+def _wait_healthy(proc: subprocess.Popen[bytes], port: int, timeout_s: float) -> None:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if proc.poll() is not None:
+            err = proc.stderr.read().decode() if proc.stderr else ""
+            raise RuntimeError(f"the server exited ({proc.returncode}): {err[-2000:]}")
+        try:
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/health", timeout=1) as r:
+                if r.status == 200:
+                    return
+        except OSError:
+            time.sleep(0.1)
+    raise RuntimeError("the server did not answer /api/health in time")
