@@ -90,7 +90,7 @@ def _head_latencies(frames: list[tuple[float, wire.Frame]], sent: dict[int, floa
     for t, f in frames:
         if not f.head_valid:
             continue
-        seq = int(round((float(f.head_position_m[0]) - _HEAD[0]) / _TAG_M))
+        seq = round((float(f.head_position_m[0]) - _HEAD[0]) / _TAG_M)
         if seq in sent and seq not in seen:
             seen.add(seq)
             out.append(t - sent[seq])
@@ -181,7 +181,7 @@ def run(seconds: float = 30.0, clients: int = 10, rate_hz: float = 60.0) -> dict
         if samples.size == 0:
             report[key] = {"runs": 0}
             continue
-        entry = stats.summary(samples, "ms")
+        entry: dict[str, Any] = dict(stats.summary(samples, "ms"))
         entry["target_p99_ms"] = target
         entry["meets_target"] = None if target is None else entry["p99_ms"] <= target
         entry["ratio_to_baseline"] = stats.ratio_to_baseline(samples, base)

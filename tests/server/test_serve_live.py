@@ -15,11 +15,10 @@ import numpy as np
 import websockets
 from pythonosc.udp_client import SimpleUDPClient
 
+from bench.live import Live, running
 from clients.tracker_replay.sender import dtrack_pose_datagram
 from protocol import frame as wire
 from protocol import messages
-
-from bench.live import Live, running
 
 AUTH = {"Authorization": "Bearer test-token"}
 
