@@ -1,0 +1,238 @@
+// The viewer page (/ and /?wall=NAME): stream in, interpolated poses, room, camera, stereo out.
+// `window.sparring` is the page's debug face (the browser tests read it; so can a person at
+// the console): what was drawn last, the cameras, and the frame id for any wall-clock instant.
+import * as THREE from 'three';
+
+import { FighterBody } from './body.js';
+import { FrameHistory, ServerClock, sampleAt } from './interpolation.js';
+import { checkWall } from './offaxis.js';
+import { parseOptions } from './options.js';
+import { createRoom } from './room.js';
+import { StereoOutput, offerWebXR } from './stereo.js';
+import { StreamConnection, streamUrl } from './stream.js';
+import { ElevationView, HeadView, OrbitView } from './views.js';
+
+const nowEpoch_s = () => (performance.timeOrigin + performance.now()) / 1000;
+const $ = (id) => document.getElementById(id);
+
+function showError(text) {
+  const box = $('error');
+  box.textContent = text;
+  box.hidden = false;
+}
+
+async function fetchWalls() {
+  const response = await fetch('/api/walls');
+  if (!response.ok) throw new Error(`GET /api/walls: HTTP ${response.status}`);
+  return (await response.json()).map(checkWall);
+}
+
+function pickWall(walls, name) {
+  if (!walls.length) throw new Error('the server has no walls configured ([[walls]] in its config)');
+  if (name == null) return walls[0];
+  const wall = walls.find((w) => w.name === name);
+  if (!wall) throw new Error(`no wall named "${name}"; the server has: ${walls.map((w) => w.name).join(', ')}`);
+  return wall;
+}
+
+function makeView(options, walls, dom) {
+  if (options.view === 'head') return new HeadView(pickWall(walls, options.screen), options.eye);
+  if (options.view === 'side' || options.view === 'front') return new ElevationView(options.view);
+  return new OrbitView(dom);
+}
+
+function makeRenderer(stage) {
+  const renderer = new THREE.WebGLRenderer({ antialias: true });
+  renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
+  renderer.shadowMap.enabled = true;
+  renderer.shadowMap.type = THREE.PCFShadowMap;
+  renderer.outputColorSpace = THREE.SRGBColorSpace;
+  stage.appendChild(renderer.domElement);
+  return renderer;
+}
+
+// Letterbox the canvas to the screen's aspect (a head-coupled view must not stretch).
+function layout(renderer, view) {
+  let w = window.innerWidth; let h = window.innerHeight;
+  if (view.aspect) { if (w / h > view.aspect) w = Math.round(h * view.aspect); else h = Math.round(w / view.aspect); }
+  renderer.setSize(w, h);
+  view.resize(w, h);
+}
+
+class Viewer {
+  constructor(options, walls) {
+    this.options = options;
+    this.renderer = makeRenderer($('stage'));
+    this.room = createRoom();
+    this.room.setWalls(options.wall ? [] : walls);
+    this.view = makeView(options, walls, this.renderer.domElement);
+    this.room.head.userData.hidden = this.view.kind === 'head'; // the eye is inside it
+    this.stereo = new StereoOutput(this.renderer, options.stereo);
+    this.clock = new ServerClock();
+    this.history = new FrameHistory();
+    this.bodies = new Map();
+    this.rendered = { frame_id: null, server_time_s: null, epoch_s: null, count: 0 };
+    this.events = [];
+    this.connection = new StreamConnection(streamUrl(location), {
+      onHello: () => this.reset(),
+      onFrame: (frame, arrival_s) => { this.clock.observe(frame.server_time_s, arrival_s); this.history.push(frame); },
+      onEvent: (event) => this.event(event),
+      onStatus: (status) => this.status(status),
+    }, nowEpoch_s);
+    layout(this.renderer, this.view);
+    window.addEventListener('resize', () => layout(this.renderer, this.view));
+  }
+
+  start() {
+    this.connection.start();
+    this.renderer.setAnimationLoop(() => this.draw());
+    offerWebXR(this.renderer, document.body);
+  }
+
+  reset() { // a new hello: nothing survives a reconnect (and server time restarts)
+    this.clock.reset();
+    this.history.reset();
+    this.bodies.forEach((b) => b.dispose());
+    this.bodies.clear();
+  }
+
+  status({ state, detail }) {
+    this.connectionState = state;
+    const banner = $('status');
+    banner.hidden = state === 'connected';
+    banner.textContent = {
+      connecting: 'Connecting to the server…',
+      disconnected: `Disconnected: ${detail}`,
+      failed: `Stopped: ${detail}`,
+    }[state] ?? '';
+    banner.className = state;
+  }
+
+  event(event) {
+    this.events.push(event);
+    if (this.events.length > 100) this.events.shift();
+    if (event.kind === 'strike_started' || event.kind === 'contact') {
+      $('toast').textContent = event.kind === 'contact'
+        ? `${event.order}: ${event.hit === false ? 'dodged' : 'contact'} (${(event.error_m * 100).toFixed(1)} cm from the target)`
+        : `${event.order}!`;
+    }
+  }
+
+  /** Server time drawn at wall-clock `epoch_s` (null before the first frame). */
+  serverTimeAt(epoch_s) {
+    return this.clock.ready ? this.clock.serverTime(epoch_s) - this.options.lag_s : null;
+  }
+
+  /** The sample drawn at wall-clock `epoch_s`; before the oldest frame kept, that frame. */
+  sampleAtEpoch(epoch_s) {
+    const t = this.serverTimeAt(epoch_s);
+    if (t === null) return null;
+    return sampleAt(this.history, Math.max(t, this.history.frames[0]?.server_time_s ?? t));
+  }
+
+  poseBodies(sample) {
+    for (const f of sample.fighters) {
+      const skeleton = this.connection.skeletonFor(f.fighter_id, f.generation);
+      if (!skeleton) continue; // a character change not seen yet: keep the last body this tick
+      let body = this.bodies.get(f.fighter_id);
+      if (!body || body.generation !== f.generation) {
+        body?.dispose();
+        body = new FighterBody(skeleton);
+        this.bodies.set(f.fighter_id, body);
+        this.room.scene.add(body.group);
+      }
+      body.setPose(f.root_position_m, f.local_rotations);
+    }
+    for (const [id, body] of this.bodies) {
+      if (!sample.fighters.some((f) => f.fighter_id === id)) { body.dispose(); this.bodies.delete(id); }
+    }
+  }
+
+  draw() {
+    const epoch_s = nowEpoch_s();
+    const sample = this.sampleAtEpoch(epoch_s);
+    if (sample) {
+      this.poseBodies(sample);
+      this.room.update(sample);
+      if (this.room.head.userData.hidden) this.room.head.visible = false;
+    }
+    const cameras = this.view.update(sample, this.options.ipd_m);
+    this.stereo.render(this.room.scene, cameras);
+    this.rendered = {
+      frame_id: sample?.frame_id ?? null, server_time_s: sample?.server_time_s ?? null, epoch_s, count: this.rendered.count + 1,
+    };
+    if (this.options.debug) $('frame-id').textContent = sample ? `frame ${sample.frame_id}` : 'no frame';
+  }
+}
+
+// ---- the debug face (tests and console) ----
+
+function debugApi(viewer) {
+  return {
+    viewer,
+    get rendered() { return viewer.rendered; },
+    get connection() { return viewer.connectionState; },
+    get events() { return viewer.events; },
+    get fighters() {
+      return [...viewer.bodies.values()].map((b) => {
+        const box = b.bounds();
+        return { id: b.id, character: b.character, generation: b.generation, root_m: b.joints[0].position.toArray(), min_m: box.min.toArray(), max_m: box.max.toArray() };
+      });
+    },
+    frameIdAt(epoch_s) { return viewer.sampleAtEpoch(epoch_s)?.frame_id ?? null; },
+    serverTimeAt(epoch_s) { return viewer.serverTimeAt(epoch_s); },
+    nowEpoch_s,
+    cameras() {
+      const out = {};
+      for (const [k, c] of Object.entries(viewer.view.cameras)) {
+        if (c) out[k] = { position: c.position.toArray(), projection: [...c.projectionMatrix.elements], view: [...c.matrixWorldInverse.elements] };
+      }
+      return out;
+    },
+    /** Page pixel (CSS px) where a world point appears in the mono camera. */
+    project(point) {
+      const cam = viewer.view.cameras.mono;
+      const ndc = new THREE.Vector3(...point).project(cam);
+      const rect = viewer.renderer.domElement.getBoundingClientRect();
+      return [rect.left + (ndc.x + 1) / 2 * rect.width, rect.top + (1 - ndc.y) / 2 * rect.height];
+    },
+    setStereo(mode) { viewer.stereo.setMode(mode); },
+  };
+}
+
+function controls(viewer) {
+  const stereo = $('stereo-mode');
+  stereo.value = viewer.options.stereo;
+  stereo.onchange = () => viewer.stereo.setMode(stereo.value);
+  const ipd = $('ipd');
+  ipd.value = viewer.options.ipd_m * 1000;
+  ipd.onchange = () => { const v = Number(ipd.value); if (Number.isFinite(v) && v >= 0 && v <= 200) viewer.options.ipd_m = v / 1000; };
+  const view = $('view');
+  view.value = viewer.options.view;
+  view.onchange = () => { const q = new URLSearchParams(location.search); q.set('view', view.value); location.search = q.toString(); };
+}
+
+async function main() {
+  let options;
+  try {
+    options = parseOptions(location.search);
+  } catch (err) { showError(err.message); return; }
+  document.body.classList.toggle('wall', Boolean(options.wall));
+  document.body.classList.toggle('debug', options.debug);
+  let walls = [];
+  try {
+    walls = await fetchWalls();
+  } catch (err) {
+    if (options.view === 'head') { showError(`${err.message}; reload once the server is up`); return; }
+  }
+  let viewer;
+  try {
+    viewer = new Viewer(options, walls);
+  } catch (err) { showError(err.message); return; }
+  if (options.wall) $('wall-name').textContent = `wall ${options.wall}`;
+  controls(viewer);
+  window.sparring = debugApi(viewer);
+  viewer.start();
+}
+
+main();
