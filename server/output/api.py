@@ -3,34 +3,42 @@
 Handlers parse and hand requests to the tick (``Server.request``); they never touch
 the world themselves. Supervisor actions need the token (``Authorization: Bearer``;
 on the supervisor WebSocket, the header or a first ``{"type": "auth"}`` message).
+Bad input is answered with a reason and counted in ``server.rejects`` per source
+("http", "supervisor", "viewer"), shown at ``GET /api/health``; see ``security`` and
+``limits`` for the origin rule, body size limit and WebSocket rate limit.
 """
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
-import json
 import logging
-import secrets
 from collections.abc import AsyncIterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-from fastapi import Depends, FastAPI, Header, HTTPException, Query, WebSocket, WebSocketDisconnect
-from fastapi.responses import FileResponse, JSONResponse
+from fastapi import Depends, FastAPI, Header, HTTPException, Query, Request, WebSocket
+from fastapi.exception_handlers import (
+    http_exception_handler,
+    request_validation_exception_handler,
+)
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import FileResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, Field
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 import clients
-from server.behaviour.world import ORDERS
-from server.output.stream import TooSlowError
+from server.output import sockets
+from server.output.limits import BodyLimit, TooLargeError
+from server.output.security import SameOrigin, bearer_ok, recorder
 
 if TYPE_CHECKING:
     from server.app import Server
 
 logger = logging.getLogger(__name__)
 WEB = Path(clients.__file__).resolve().parent / "web"
+_REASONS = {400: "bad-request", 401: "unauthorized", 404: "not-found", 405: "method-not-allowed"}
 
 
 class OrderBody(BaseModel):
@@ -41,6 +49,24 @@ class OrderBody(BaseModel):
 class CharacterBody(BaseModel):
     name: str = Field(min_length=1, max_length=64)
     fighter: int | None = Field(default=None, ge=0, le=65535)
+
+
+class AnswerBody(BaseModel):
+    accepted: bool
+    order_id: int | None = None
+    reason: str | None = None
+
+
+class Detail(BaseModel):
+    detail: str
+
+
+_SUPERVISED: dict[int | str, dict[str, Any]] = {
+    202: {"model": AnswerBody, "description": "accepted"},
+    401: {"model": Detail, "description": "no or wrong supervisor token"},
+    409: {"model": AnswerBody, "description": "refused, with the reason"},
+    413: {"model": Detail, "description": "body larger than max_body_bytes"},
+}
 
 
 def _answer_json(answer: Any) -> JSONResponse:
@@ -58,18 +84,33 @@ def create_app(server: Server) -> FastAPI:
             await server.stop()
 
     app = FastAPI(title="Sparring", version="0.1.0", lifespan=lifespan)
+    record = recorder(server.rejects)
+    app.add_middleware(BodyLimit, max_bytes=server.cfg.max_body_bytes, on_reject=record)
+    app.add_middleware(SameOrigin, on_reject=record)  # outermost: refused before anything
+    _count_errors(app, record)
 
     def supervisor(authorization: str | None = Header(default=None)) -> None:
-        if not _token_ok(server, authorization):
+        if not bearer_ok(server.token, authorization):
             raise HTTPException(401, "supervisor token required: Authorization: Bearer TOKEN")
 
-    @app.post("/api/orders", status_code=202, dependencies=[Depends(supervisor)])
+    @app.post(
+        "/api/orders", status_code=202, dependencies=[Depends(supervisor)], responses=_SUPERVISED
+    )
     async def post_order(body: OrderBody) -> JSONResponse:
-        return _answer_json(await server.request("order", body.order, body.fighter, "http"))
+        answer = await server.request("order", body.order, body.fighter, "http")
+        _count_refusal(server, "http", answer)
+        return _answer_json(answer)
 
-    @app.post("/api/character", status_code=202, dependencies=[Depends(supervisor)])
+    @app.post(
+        "/api/character",
+        status_code=202,
+        dependencies=[Depends(supervisor)],
+        responses=_SUPERVISED,
+    )
     async def post_character(body: CharacterBody) -> JSONResponse:
-        return _answer_json(await server.request("character", body.name, body.fighter, "http"))
+        answer = await server.request("character", body.name, body.fighter, "http")
+        _count_refusal(server, "http", answer)
+        return _answer_json(answer)
 
     @app.get("/api/state")
     async def get_state() -> dict[str, Any]:
@@ -98,33 +139,60 @@ def create_app(server: Server) -> FastAPI:
 
     @app.websocket("/ws/stream")
     async def ws_stream(ws: WebSocket) -> None:
-        await _serve_stream(server, ws)
+        await sockets.serve_stream(server, ws)
 
     @app.websocket("/ws/supervisor")
     async def ws_supervisor(ws: WebSocket) -> None:
-        await _serve_supervisor(server, ws)
+        await sockets.serve_supervisor(server, ws)
 
     _mount_clients(app)
     return app
 
 
-def _token_ok(server: Server, authorization: str | None) -> bool:
-    if not authorization or not authorization.startswith("Bearer "):
-        return False
-    return secrets.compare_digest(authorization[len("Bearer ") :].encode(), server.token.encode())
+def _count_errors(app: FastAPI, record: Any) -> None:
+    """Every 4xx the framework produces is counted under "http" (413s where they happen)."""
+
+    async def invalid(request: Request, exc: Exception) -> Response:
+        assert isinstance(exc, RequestValidationError)
+        where = {str(e.get("loc", ("body",))[0]) for e in exc.errors()}
+        kind = "json" if any(e.get("type") == "json_invalid" for e in exc.errors()) else "input"
+        record("http", f"invalid-{kind}", f"{request.url.path} {sorted(where)}")
+        return await request_validation_exception_handler(request, exc)
+
+    async def http_error(request: Request, exc: Exception) -> Response:
+        assert isinstance(exc, StarletteHTTPException)
+        if not isinstance(exc, TooLargeError):
+            reason = _REASONS.get(exc.status_code, f"status-{exc.status_code}")
+            record("http", reason, f"{request.method} {request.url.path[:120]}")
+        return await http_exception_handler(request, exc)
+
+    app.add_exception_handler(RequestValidationError, invalid)
+    app.add_exception_handler(StarletteHTTPException, http_error)
+
+
+def _count_refusal(server: Server, source: str, answer: Any) -> None:
+    """Refusals that name bad input (not a busy fighter) count as rejects."""
+    reason = answer.reason or ""
+    for prefix, label in (("unknown ", "unknown-"), ("no fighter", "unknown-fighter")):
+        if reason.startswith(prefix):
+            tail = reason.split()[1] if label == "unknown-" else ""
+            server.rejects.reject(source, label + tail)
 
 
 def _health(server: Server, window_s: float) -> dict[str, Any]:
     n = max(1, int(window_s * server.cfg.rate_hz))
     late = np.array(server.lateness_s)[-n:] * 1e3
+    slots = list(server.stream.clients)
     return {
         "status": "ok",
         "ticks": server.ticks,
         "rate_hz": server.cfg.rate_hz,
         "tick_late_p50_ms": float(np.median(late)) if late.size else None,
         "tick_late_p99_ms": float(np.percentile(late, 99)) if late.size else None,
-        "stream_clients": len(server.stream.clients),
+        "tick_late_max_ms": float(late.max()) if late.size else None,
+        "stream_clients": len(slots),
         "supervisors": len(server.supervisors.clients),
+        "stream_slots": sockets.slot_summary(slots),
         "rejected": server.rejects.snapshot(),
         "rejected_total": server.rejects.total(),
     }
@@ -139,118 +207,11 @@ def _mount_clients(app: FastAPI) -> None:
     async def panel() -> FileResponse:
         return FileResponse(WEB / "supervisor.html")
 
+    # StaticFiles resolves each path and refuses any outside its folder (404), symlinks
+    # included (follow_symlink=False); tests/security/test_static_traversal.py checks it.
     app.mount("/static", StaticFiles(directory=WEB / "src", check_dir=False), name="static")
     app.mount(
         "/vendor/three",
         StaticFiles(directory=WEB / "node_modules" / "three", check_dir=False),
         name="three",
     )
-
-
-async def _serve_stream(server: Server, ws: WebSocket) -> None:
-    await ws.accept()
-    slot = server.stream.add(f"viewer {ws.client}")
-    try:
-        await ws.send_text(server.hello_json())
-        while True:
-            texts, frame = await slot.take()
-            for text in texts:
-                await ws.send_text(text)
-            if frame is not None:
-                await ws.send_bytes(frame)
-    except (WebSocketDisconnect, TooSlowError) as exc:
-        logger.info("stream client %s left: %s", slot.name, exc)
-    except Exception:
-        logger.exception("stream client %s failed; closing it", slot.name)
-    finally:
-        server.stream.remove(slot)
-
-
-async def _serve_supervisor(server: Server, ws: WebSocket) -> None:
-    await ws.accept()
-    authed = _token_ok(server, ws.headers.get("authorization"))
-    slot = server.supervisors.add(f"supervisor {ws.client}")
-    pusher = asyncio.create_task(_push_supervisor(server, ws, slot))
-    try:
-        while True:
-            authed = await _supervisor_message(server, ws, await ws.receive_text(), authed)
-    except (WebSocketDisconnect, TooSlowError):
-        pass
-    except Exception:
-        logger.exception("supervisor %s failed; closing it", slot.name)
-    finally:
-        pusher.cancel()
-        server.supervisors.remove(slot)
-
-
-async def _push_supervisor(server: Server, ws: WebSocket, slot: Any) -> None:
-    """Events as they happen, and the state ten times a second."""
-    try:
-        while True:
-            for text in await _take_or_timeout(slot, 0.1):
-                await ws.send_text(text)
-            await ws.send_text(
-                json.dumps({"type": "state", **server.world.snapshot(server.now_s())})
-            )
-    except (WebSocketDisconnect, RuntimeError, TooSlowError) as exc:
-        logger.info("supervisor push to %s ended: %s", slot.name, exc)
-
-
-async def _take_or_timeout(slot: Any, timeout_s: float) -> list[str]:
-    try:
-        texts, _ = await asyncio.wait_for(slot.take(), timeout=timeout_s)
-    except TimeoutError:
-        return []
-    return texts
-
-
-async def _supervisor_message(server: Server, ws: WebSocket, text: str, authed: bool) -> bool:
-    try:
-        msg = json.loads(text)
-        kind = msg["type"]
-    except (ValueError, KeyError, TypeError):
-        server.rejects.reject("supervisor", "bad-json")
-        await ws.send_text(
-            json.dumps({"type": "error", "reason": "expected a JSON object with a type"})
-        )
-        return authed
-    if kind == "auth":
-        authed = secrets.compare_digest(str(msg.get("token", "")).encode(), server.token.encode())
-        await ws.send_text(json.dumps({"type": "auth", "ok": authed}))
-        return authed
-    if kind not in ("order", "character"):
-        server.rejects.reject("supervisor", "unknown-type")
-        await ws.send_text(
-            json.dumps({"type": "error", "reason": f"unknown message type {kind!r}"})
-        )
-        return authed
-    if not authed:
-        await ws.send_text(
-            json.dumps(
-                {
-                    "type": "answer",
-                    "request": kind,
-                    "accepted": False,
-                    "reason": "supervisor token required",
-                }
-            )
-        )
-        return authed
-    value = msg.get("order") if kind == "order" else msg.get("name")
-    if not isinstance(value, str) or (kind == "order" and value not in ORDERS):
-        server.rejects.reject("supervisor", f"bad-{kind}")
-    fighter = msg.get("fighter") if isinstance(msg.get("fighter"), int) else None
-    answer = await server.request(kind, str(value), fighter, "supervisor-ws")
-    await ws.send_text(
-        json.dumps(
-            {
-                "type": "answer",
-                "request": kind,
-                "value": value,
-                "accepted": answer.accepted,
-                "order_id": answer.order_id,
-                "reason": answer.reason,
-            }
-        )
-    )
-    return authed

@@ -1,0 +1,215 @@
+"""The two WebSockets: the read-only stream for viewers and the supervisor's channel.
+
+Viewers: hello, then texts and the newest frame from their slot; anything a viewer
+sends is read (so keep-alive pongs still get through), discarded and counted, and a
+viewer that keeps sending faster than ``ws_rate_hz`` is closed (1008).
+
+Supervisors: events as they happen, the state ten times a second, and one reply per
+message received: ``auth``, ``answer`` (accepted, or refused with a reason) or
+``error``. Orders and character changes are executed only once authenticated.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import logging
+from collections.abc import Iterable, Mapping
+from typing import TYPE_CHECKING, Any
+
+from fastapi import WebSocket, WebSocketDisconnect
+
+from server.behaviour.world import ORDERS
+from server.output.limits import TokenBucket
+from server.output.security import bearer_ok, token_matches
+from server.output.stream import ClientSlot, TooSlowError
+
+if TYPE_CHECKING:
+    from server.app import Server
+
+logger = logging.getLogger(__name__)
+MAX_NAME = 64  # as CharacterBody.name
+
+
+def _bucket(server: Server) -> TokenBucket:
+    rate = server.cfg.ws_rate_hz
+    return TokenBucket(rate, max(1, int(2 * rate)))
+
+
+def slot_summary(slots: Iterable[ClientSlot]) -> dict[str, int]:
+    """What the stream holds for its clients: at most one frame each, and queued texts."""
+    slots = list(slots)
+    return {
+        "frames_held": sum(s._frame is not None for s in slots),
+        "texts_queued_max": max((len(s._texts) for s in slots), default=0),
+        "frames_sent": sum(s.stats.frames_sent for s in slots),
+        "frames_skipped": sum(s.stats.frames_skipped for s in slots),
+    }
+
+
+# -- viewers -------------------------------------------------------------------------
+
+
+async def serve_stream(server: Server, ws: WebSocket) -> None:
+    await ws.accept()
+    slot = server.stream.add(f"viewer {ws.client}")
+    tasks = [
+        asyncio.create_task(_push_stream(server, ws, slot)),
+        asyncio.create_task(_ignore_viewer(server, ws)),
+    ]
+    try:
+        done, _ = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+        finished = [t for t in done if not t.cancelled()]
+        for t in finished:
+            if t.exception() is not None:
+                logger.error("stream client %s failed: %r", slot.name, t.exception())
+        flooded = any(t.exception() is None and t.result() == "flood" for t in finished)
+    finally:
+        for t in tasks:
+            t.cancel()
+        server.stream.remove(slot)
+    if flooded:
+        await _close_quietly(ws, 1008, "viewers are read-only")
+
+
+async def _push_stream(server: Server, ws: WebSocket, slot: ClientSlot) -> str:
+    try:
+        await ws.send_text(server.hello_json())
+        while True:
+            texts, frame = await slot.take()
+            for text in texts:
+                await ws.send_text(text)
+            if frame is not None:
+                await ws.send_bytes(frame)
+    except (WebSocketDisconnect, TooSlowError, RuntimeError, OSError) as exc:
+        logger.info("stream client %s left: %s", slot.name, exc)
+    return "left"
+
+
+async def _ignore_viewer(server: Server, ws: WebSocket) -> str:
+    """Read and drop what a viewer sends; "flood" once it sends faster than allowed."""
+    bucket = _bucket(server)
+    while True:
+        message = await ws.receive()
+        if message["type"] == "websocket.disconnect":
+            return "left"
+        server.rejects.reject("viewer", "ignored-message")
+        if not bucket.allow():
+            server.rejects.reject("viewer", "flood-closed")
+            logger.debug("viewer %s closed: messages faster than %g/s", ws.client, bucket.rate_hz)
+            return "flood"
+
+
+async def _close_quietly(ws: WebSocket, code: int, reason: str) -> None:
+    with contextlib.suppress(RuntimeError, OSError, WebSocketDisconnect):
+        await ws.close(code, reason)
+
+
+# -- supervisors ---------------------------------------------------------------------
+
+
+class Supervisor:
+    """One supervisor connection's state: authenticated or not, and its rate bucket."""
+
+    def __init__(self, server: Server, authorization: str | None) -> None:
+        self.server = server
+        self.authed = bearer_ok(server.token, authorization)
+        self.bucket = _bucket(server)
+
+    def _reject(self, reason: str, text: str) -> dict[str, Any]:
+        self.server.rejects.reject("supervisor", reason)
+        logger.debug("supervisor reject (%s)", reason)
+        return {"type": "error", "reason": text}
+
+    async def reply(self, message: Mapping[str, Any]) -> dict[str, Any]:
+        """The reply to one received ASGI message (text or bytes)."""
+        text = message.get("text")
+        if text is None:
+            return self._reject("binary-message", "expected a JSON text message")
+        if len(text) > self.server.cfg.max_body_bytes:
+            return self._reject("oversize", f"message over {self.server.cfg.max_body_bytes} bytes")
+        if not self.bucket.allow():
+            return self._reject("rate-limited", f"more than {self.bucket.rate_hz:g} messages/s")
+        try:
+            msg = json.loads(text)
+        except (ValueError, RecursionError):
+            return self._reject("bad-json", "expected a JSON object with a type")
+        if not isinstance(msg, dict) or not isinstance(msg.get("type"), str):
+            return self._reject("bad-json", "expected a JSON object with a type")
+        return await self._typed(msg["type"], msg)
+
+    async def _typed(self, kind: str, msg: dict[str, Any]) -> dict[str, Any]:
+        if kind == "auth":
+            self.authed = token_matches(self.server.token, msg.get("token"))
+            if not self.authed:
+                self.server.rejects.reject("supervisor", "bad-token")
+            return {"type": "auth", "ok": self.authed}
+        if kind not in ("order", "character"):
+            return self._reject("unknown-type", f"unknown message type {kind[:40]!r}")
+        value = msg.get("order") if kind == "order" else msg.get("name")
+        refusal = self._refusal(kind, value, msg.get("fighter"))
+        if refusal is not None:
+            shown = value[:MAX_NAME] if isinstance(value, str) else None
+            return {"type": "answer", "request": kind, "value": shown, "accepted": False,
+                    "order_id": None, "reason": refusal}  # fmt: skip
+        answer = await self.server.request(kind, str(value), msg.get("fighter"), "supervisor-ws")
+        if answer.reason and answer.reason.startswith(("unknown ", "no fighter")):
+            self.server.rejects.reject("supervisor", f"bad-{kind}")
+        return {"type": "answer", "request": kind, "value": value, "accepted": answer.accepted,
+                "order_id": answer.order_id, "reason": answer.reason}  # fmt: skip
+
+    def _refusal(self, kind: str, value: object, fighter: object) -> str | None:
+        """Why a request is refused at the edge (the world never sees it), else None."""
+        if not self.authed:
+            self.server.rejects.reject("supervisor", "unauthorized")
+            return "supervisor token required"
+        if fighter is not None and (type(fighter) is not int or not 0 <= fighter <= 65535):
+            self.server.rejects.reject("supervisor", "bad-fighter")
+            return "fighter must be an integer id (0..65535) or absent"
+        if kind == "order" and value not in ORDERS:
+            self.server.rejects.reject("supervisor", "bad-order")
+            return f"unknown order; expected one of {', '.join(ORDERS)}"
+        if kind == "character" and not (isinstance(value, str) and 0 < len(value) <= MAX_NAME):
+            self.server.rejects.reject("supervisor", "bad-character")
+            return f"name must be a string of 1 to {MAX_NAME} characters"
+        return None
+
+
+async def serve_supervisor(server: Server, ws: WebSocket) -> None:
+    await ws.accept()
+    session = Supervisor(server, ws.headers.get("authorization"))
+    slot = server.supervisors.add(f"supervisor {ws.client}")
+    pusher = asyncio.create_task(_push_supervisor(server, ws, slot))
+    try:
+        while True:
+            message = await ws.receive()
+            if message["type"] == "websocket.disconnect":
+                break
+            await ws.send_text(json.dumps(await session.reply(message)))
+    except (WebSocketDisconnect, TooSlowError, RuntimeError, OSError) as exc:
+        logger.info("supervisor %s left: %s", slot.name, exc)
+    finally:
+        pusher.cancel()
+        server.supervisors.remove(slot)
+
+
+async def _push_supervisor(server: Server, ws: WebSocket, slot: ClientSlot) -> None:
+    """Events as they happen, and the state ten times a second."""
+    try:
+        while True:
+            for text in await _take_or_timeout(slot, 0.1):
+                await ws.send_text(text)
+            await ws.send_text(
+                json.dumps({"type": "state", **server.world.snapshot(server.now_s())})
+            )
+    except (WebSocketDisconnect, RuntimeError, TooSlowError, OSError) as exc:
+        logger.info("supervisor push to %s ended: %s", slot.name, exc)
+
+
+async def _take_or_timeout(slot: ClientSlot, timeout_s: float) -> list[str]:
+    try:
+        texts, _ = await asyncio.wait_for(slot.take(), timeout=timeout_s)
+    except TimeoutError:
+        return []
+    return texts
