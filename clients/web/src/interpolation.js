@@ -32,7 +32,7 @@ export class ServerClock {
 
 /** The newest frames, in server-time order, and the pair around a given server instant. */
 export class FrameHistory {
-  constructor(capacity = 120) {
+  constructor(capacity = 300) { // 5 s at 60 Hz
     this.capacity = capacity;
     this.frames = [];
   }

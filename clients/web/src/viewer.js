@@ -149,6 +149,7 @@ class Viewer {
   }
 
   draw() {
+    if (this.paused) return; // the last image stays on screen (tests compare it with the state)
     const epoch_s = nowEpoch_s();
     const sample = this.sampleAtEpoch(epoch_s);
     if (sample) {
@@ -160,7 +161,9 @@ class Viewer {
     this.stereo.render(this.room.scene, cameras);
     this.rendered = {
       frame_id: sample?.frame_id ?? null, server_time_s: sample?.server_time_s ?? null, epoch_s, count: this.rendered.count + 1,
+      head_valid: sample?.head_valid ?? false, head_position_m: sample?.head_position_m ?? null, head_rotation: sample?.head_rotation ?? null,
     };
+    if (this.pauseAfterDraw) { this.paused = true; this.pauseAfterDraw(); this.pauseAfterDraw = null; }
     if (this.options.debug) $('frame-id').textContent = sample ? `frame ${sample.frame_id}` : 'no frame';
   }
 }
@@ -176,16 +179,22 @@ function debugApi(viewer) {
     get fighters() {
       return [...viewer.bodies.values()].map((b) => {
         const box = b.bounds();
-        return { id: b.id, character: b.character, generation: b.generation, root_m: b.joints[0].position.toArray(), min_m: box.min.toArray(), max_m: box.max.toArray() };
+        const joints_m = Object.fromEntries(b.joints.map((j) => [j.name, j.getWorldPosition(new THREE.Vector3()).toArray()]));
+        return { id: b.id, character: b.character, generation: b.generation, root_m: b.joints[0].position.toArray(), min_m: box.min.toArray(), max_m: box.max.toArray(), joints_m };
       });
     },
+    /** Draw one more frame, then hold it (resolves once drawn); resume() goes on. */
+    pause() { return new Promise((resolve) => { viewer.pauseAfterDraw = resolve; }); },
+    resume() { viewer.paused = false; },
+    frameTimes() { return viewer.history.frames.map((f) => [f.frame_id, f.server_time_s]); },
+    localTimeOf(server_s) { return viewer.clock.ready ? viewer.clock.localTime(server_s + viewer.options.lag_s) : null; },
     frameIdAt(epoch_s) { return viewer.sampleAtEpoch(epoch_s)?.frame_id ?? null; },
     serverTimeAt(epoch_s) { return viewer.serverTimeAt(epoch_s); },
     nowEpoch_s,
     cameras() {
       const out = {};
       for (const [k, c] of Object.entries(viewer.view.cameras)) {
-        if (c) out[k] = { position: c.position.toArray(), projection: [...c.projectionMatrix.elements], view: [...c.matrixWorldInverse.elements] };
+        if (c) out[k] = { position: c.position.toArray(), near: c.near, far: c.far, projection: [...c.projectionMatrix.elements], view: [...c.matrixWorldInverse.elements] };
       }
       return out;
     },

@@ -1,0 +1,126 @@
+"""The supervisor panel drives the fighter: the left-kick key starts a strike the viewer shows
+as a different pose, and the character picker changes the rendered body's height."""
+
+from __future__ import annotations
+
+import json
+import time
+import urllib.request
+from typing import Any
+
+import numpy as np
+from playwright.sync_api import Page
+
+from tests.web.conftest import Running, body_mask, hold, screenshot, wait_drawn, wait_until
+
+HEIGHTS_M = {"kid": 1.451, "giant": 2.012}  # server/data/characters/*.json
+
+
+def _panel(open_page: Any, server: Running) -> Page:
+    panel: Page = open_page(f"/supervisor?token={server.token}", 1200, 800)
+    panel.wait_for_function(
+        "window.panel && window.panel.linkState === 'connected' && window.panel.authed"
+    )
+    return panel
+
+
+def _order_until_accepted(panel: Page, key: str, order: str) -> None:
+    """Press the key; a refusal (a step or strike still running) shows its reason: press again."""
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline:
+        seen = panel.evaluate("window.panel.messages.length")
+        panel.keyboard.press(key)
+        panel.wait_for_function(
+            f"""window.panel.messages.slice({seen}).some(m => m.text.startsWith('{order} accepted')
+                || m.text.startsWith('{order} refused'))"""
+        )
+        said = panel.evaluate(f"window.panel.messages.slice({seen}).map(m => m.text)")
+        if any(t.startswith(f"{order} accepted") for t in said):
+            return
+        assert any("refused: " in t and len(t.split("refused: ")[1]) > 3 for t in said), said
+        time.sleep(0.3)
+    raise AssertionError(f"{order} was never accepted")
+
+
+def _feet(viewer: Page) -> tuple[float, float]:
+    j = viewer.evaluate("window.sparring.fighters[0].joints_m")
+    return j["LeftToeTip"][1], j["RightToeTip"][1]
+
+
+def test_left_kick_key_starts_a_strike_seen_as_another_pose(
+    open_page: Any, server: Running
+) -> None:
+    viewer = open_page("/?view=side")
+    panel = _panel(open_page, server)
+    wait_drawn(viewer)
+    hold(viewer)
+    before = body_mask(screenshot(viewer, "kick-before"))
+    guard_feet = _feet(viewer)
+    viewer.evaluate("window.sparring.resume()")
+    _order_until_accepted(panel, "a", "kick-left")
+    viewer.wait_for_function(
+        "window.sparring.events.some(e => e.kind === 'strike_started' && e.order === 'kick-left')",
+        timeout=10_000,
+    )
+    highest = wait_until(
+        lambda: max(_feet(viewer)[0], 0) > guard_feet[0] + 0.25 and _feet(viewer),
+        5,
+        "the left foot up",
+    )
+    hold(viewer)
+    left, right = _feet(viewer)
+    during = body_mask(screenshot(viewer, "kick-left-during"))
+    assert left > guard_feet[0] + 0.2 and left > right + 0.2, (guard_feet, highest, (left, right))
+    overlap = (before & during).sum() / max((before | during).sum(), 1)
+    assert overlap < 0.75, f"the kicking body looks too much like the guard ({overlap:.2f} overlap)"
+    viewer.evaluate("window.sparring.resume()")
+    panel.wait_for_function(
+        """[...document.querySelectorAll('#strikes tr')]
+             .some(r => /kick-left/.test(r.textContent) && /(hit|dodged)/.test(r.textContent))""",
+        timeout=10_000,
+    )
+    screenshot(panel, "supervisor-after-kick")
+
+
+def _height_px(viewer: Page) -> int:
+    mask = body_mask(
+        screenshot(viewer, f"character-{viewer.evaluate('window.sparring.fighters[0].character')}")
+    )
+    rows = np.flatnonzero(mask.any(axis=1))
+    return int(rows[-1] - rows[0])
+
+
+def _switch(panel: Page, viewer: Page, name: str) -> float:
+    panel.select_option("#character-pick", name)
+    panel.click("#character-apply")
+    viewer.wait_for_function(f"window.sparring.fighters[0]?.character === '{name}'", timeout=10_000)
+    wait_drawn(viewer, 20)
+    hold(viewer)
+    f = viewer.evaluate("window.sparring.fighters[0]")
+    return float(f["max_m"][1] - f["min_m"][1])
+
+
+def test_switching_the_character_changes_the_rendered_height(
+    open_page: Any, server: Running
+) -> None:
+    viewer = open_page("/?view=side")  # orthographic: pixel heights are proportional to metres
+    panel = _panel(open_page, server)
+    wait_drawn(viewer)
+    try:
+        kid_m = _switch(panel, viewer, "kid")
+        kid_px = _height_px(viewer)
+        viewer.evaluate("window.sparring.resume()")
+        giant_m = _switch(panel, viewer, "giant")
+        giant_px = _height_px(viewer)
+    finally:
+        body = json.dumps({"name": "master"}).encode()
+        req = urllib.request.Request(
+            server.base + "/api/character",
+            data=body,
+            method="POST",
+            headers={"Authorization": f"Bearer {server.token}", "Content-Type": "application/json"},
+        )
+        urllib.request.urlopen(req, timeout=5).close()
+    expected = HEIGHTS_M["giant"] / HEIGHTS_M["kid"]
+    assert abs(giant_m / kid_m - expected) < 0.1 * expected, (kid_m, giant_m)
+    assert abs(giant_px / kid_px - expected) < 0.12 * expected, (kid_px, giant_px)
