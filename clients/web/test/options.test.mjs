@@ -1,0 +1,30 @@
+// URL options of the viewer and the plots' axis helpers (pure).
+import assert from 'node:assert/strict';
+import { test } from 'node:test';
+
+import { parseOptions } from '../src/options.js';
+import { niceCeiling, toPixels } from '../src/plot.js';
+
+test('defaults: orbit view, mono, 64 mm between the eyes, 50 ms lag', () => {
+  assert.deepEqual(parseOptions(''), {
+    wall: null, view: 'orbit', screen: null, stereo: 'mono', ipd_m: 0.064, eye: null, lag_s: 0.05, debug: false,
+  });
+});
+
+test('a wall is a head-coupled view of that screen', () => {
+  const o = parseOptions('?wall=left&debug=1&stereo=anaglyph&ipd_m=0.07&eye=0.1,1.6,-0.2');
+  assert.equal(o.view, 'head'); assert.equal(o.screen, 'left'); assert.equal(o.debug, true);
+  assert.equal(o.stereo, 'anaglyph'); assert.equal(o.ipd_m, 0.07); assert.deepEqual(o.eye, [0.1, 1.6, -0.2]);
+});
+
+test('bad options are refused with their name', () => {
+  assert.throws(() => parseOptions('?stereo=3d'), /stereo must be one of/);
+  assert.throws(() => parseOptions('?ipd_m=-1'), /ipd_m must be a number/);
+  assert.throws(() => parseOptions('?eye=1,2'), /eye must be x,y,z/);
+  assert.throws(() => parseOptions('?view=top'), /view must be one of/);
+});
+
+test('axis tops are round numbers at or above the data', () => {
+  assert.deepEqual([0.3, 1, 1.2, 3, 7, 45, 0].map(niceCeiling), [0.5, 1, 2, 5, 10, 50, 1]);
+  assert.deepEqual(toPixels([0, 5, 10, 20], 10, 108), [104, 54, 4, 4]);
+});
