@@ -16,16 +16,29 @@ from typing import Any
 
 from server import app, config
 from server.behaviour.clips import ClipLibrary, builtin_library
+from server.behaviour.strike import Planner, builtin_planner
 from server.motion import characters
 
-_LIBRARY: ClipLibrary | None = None
+_CACHE: dict[str, object] = {}
 
 
 def library() -> ClipLibrary:
-    global _LIBRARY
-    if _LIBRARY is None:
-        _LIBRARY = builtin_library()
-    return _LIBRARY
+    if "library" not in _CACHE:
+        _CACHE["library"] = builtin_library()
+    lib = _CACHE["library"]
+    assert isinstance(lib, ClipLibrary)
+    return lib
+
+
+def planner() -> Planner:
+    if "planner" not in _CACHE:
+        clips = library().clips.values()
+        _CACHE["planner"] = builtin_planner(
+            {c.name: c.support_joint for c in clips if c.support_joint}
+        )
+    p = _CACHE["planner"]
+    assert isinstance(p, Planner)
+    return p
 
 
 def free_udp_port() -> int:
@@ -72,7 +85,7 @@ def running(**overrides: Any) -> Iterator[Live]:
 
     def main() -> None:
         try:
-            asyncio.run(app.run(cfg, library(), characters.library(), on_ready=on_ready))
+            asyncio.run(app.run(cfg, library(), characters.library(), planner(), on_ready=on_ready))
         except asyncio.CancelledError:
             pass
         except BaseException as exc:  # surfaced to the test below

@@ -27,6 +27,7 @@ from clients.tracker_replay import sender, synthetic
 from protocol import frame as wire
 from protocol import messages
 from server.behaviour.clips import ClipLibrary
+from server.behaviour.strike import Planner
 from server.behaviour.world import Answer, World
 from server.config import Config
 from server.input import calibration
@@ -53,13 +54,15 @@ class _Request:
 class Server:
     """The running server's state; ``start``/``stop`` around ``create_app``'s lifespan."""
 
-    def __init__(self, cfg: Config, library: ClipLibrary, characters: dict[str, Character]) -> None:
+    def __init__(
+        self, cfg: Config, library: ClipLibrary, characters: dict[str, Character], planner: Planner
+    ) -> None:
         self.cfg = cfg
         self.token = cfg.token or secrets.token_urlsafe(18)
         self._t0 = time.monotonic()
         self.rejects = RejectCounter()
         self.executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="strike-planner")
-        self.world = World(cfg, library, characters, self.executor.submit, 0.0)
+        self.world = World(cfg, library, characters, planner, self.executor.submit, 0.0)
         self.stream = Broadcaster()
         self.supervisors = Broadcaster()
         self._samples: deque[PoseSample] = deque(maxlen=4096)
@@ -251,6 +254,7 @@ async def run(
     cfg: Config,
     library: ClipLibrary,
     characters: dict[str, Character],
+    planner: Planner,
     on_ready: Callable[[Running], object] | None = None,
 ) -> None:
     """Serve until cancelled (or SIGINT); ``on_ready`` is called once the HTTP port is bound."""
@@ -259,7 +263,7 @@ async def run(
         warnings.simplefilter("ignore", DeprecationWarning)
         import uvicorn
 
-    server = Server(cfg, library, characters)
+    server = Server(cfg, library, characters, planner)
     config = uvicorn.Config(
         create_app(server),
         host=cfg.host,

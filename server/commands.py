@@ -9,6 +9,7 @@ import logging
 
 from server import app, config
 from server.behaviour.clips import builtin_library
+from server.behaviour.strike import builtin_planner
 from server.cli import Command
 from server.motion import characters
 
@@ -71,8 +72,11 @@ def _run(args: argparse.Namespace) -> int:
         )
     chars = characters.library()
     library = builtin_library()
+    planner = builtin_planner(
+        {c.name: c.support_joint for c in library.clips.values() if c.support_joint}
+    )
     with contextlib.suppress(KeyboardInterrupt):
-        asyncio.run(app.run(cfg, library, chars, on_ready=lambda r: _announce(cfg, r)))
+        asyncio.run(app.run(cfg, library, chars, planner, on_ready=lambda r: _announce(cfg, r)))
     return 0
 
 

@@ -103,8 +103,11 @@ class Fighter:
 
     # -- behaviour ---------------------------------------------------------------
 
-    def update(self, now_s: float, head: HeadState) -> list[str]:
-        """Advance the state machine; returns what happened (``"contact"``, ``"strike_end"``)."""
+    def update(self, now_s: float, head: HeadState, hold: bool = False) -> list[str]:
+        """Advance the state machine; returns what happened (``"contact"``, ``"strike_end"``).
+
+        ``hold``: a strike is coming, so no new step starts.
+        """
         happened: list[str] = []
         p = self.playing
         contact_s = None if p.plan is None else p.plan.contact_frame * p.motion.frame_time_s
@@ -121,7 +124,7 @@ class Fighter:
             self._finish(now_s)
             if p.kind == "strike":
                 happened.append("strike_end")
-        if self.playing.kind == "guard":
+        if self.playing.kind == "guard" and not hold:
             self._locomote(now_s, head)
         return happened
 
@@ -162,13 +165,49 @@ class Fighter:
             return "a strike is already running"
         return None
 
-    def start_strike(self, plan: StrikePlan, now_s: float) -> None:
-        """Play an adapted strike from here (the plan is in the current root frame)."""
+    def start_strike(self, plan: StrikePlan, now_s: float, tick_s: float) -> None:
+        """Play an adapted strike from here (the plan is in the current root frame).
+
+        The start moves back by less than a tick so that a tick falls exactly on the
+        contact frame: the frame streamed at contact shows the strike point on the target.
+        """
+        contact_s = plan.contact_frame * plan.motion.frame_time_s
+        start = now_s - float(np.mod(contact_s, tick_s))
         self._fade_from_last(now_s, plan.blend_in_s)
+        origin = self.root_m.copy()
         self.playing = _Playing(
-            "strike", plan.motion, now_s, self.root_m.copy(), self.yaw_rad, self.yaw_rad, plan
+            "strike", plan.motion, start, origin, self.yaw_rad, self.yaw_rad, plan
         )
         self.state = State.STRIKING
+
+    def swap_plan(self, plan: StrikePlan, now_s: float) -> None:
+        """The running strike, re-adapted (same clip and timing) for the current character."""
+        p = self.playing
+        if p.kind == "strike" and p.plan is not None and plan.clip == p.plan.clip:
+            self._fade_from_last(now_s, CHARACTER_FADE_S)
+            self.playing = _Playing(
+                "strike",
+                plan.motion,
+                p.start_s,
+                p.origin_m,
+                p.yaw0_rad,
+                p.yaw1_rad,
+                plan,
+                p.contact_done,
+            )
+
+    def to_root_frame(self, point_m: NDArray[np.float64]) -> NDArray[np.float64]:
+        """A world point in this fighter's root frame (floor under the pelvis, +Z facing)."""
+        return quat.apply(
+            quat.inv(quat.yaw_rotation(self.yaw_rad)), np.asarray(point_m) - self.root_m
+        )
+
+    def pose_root(self, now_s: float) -> sampling.Pose:
+        """The pose last shown (or now), in this fighter's root frame."""
+        root, lrot = self._last_pose if self._last_pose is not None else self.pose(now_s)
+        lrot = lrot.copy()
+        lrot[0] = quat.mul(quat.inv(quat.yaw_rotation(self.yaw_rad)), lrot[0])
+        return self.to_root_frame(root), lrot
 
     def set_character(self, character: Character, now_s: float) -> None:
         """Change body at once; the pose cross-fades so the switch does not pop."""

@@ -1,27 +1,38 @@
-"""Strike plans: what the search and adaptation hand to the behaviour.
+"""Strike planning: the paper's search (3.2) then adaptation (3.3), for one order.
 
-``plan_strike`` is the whole offline-able pipeline for one order: choose a clip for
-the order and the target, then fit it to the character. The current planner picks
-the annotated clip of the order whose strike point at contact is nearest the
-target (a brute-force stand-in for the paper's search) and replays it on the
-character without constraint solving; the search and adaptation modules replace
-both steps.
+``Planner.plan`` runs in the strike-planning worker thread. It takes the fighter's
+pose at the moment of the order (in its root frame: on the floor under the pelvis,
++Z the way it faces), the frozen target in that frame, and the current character;
+it searches the database for the clip and start frame, turns and shifts the clip
+onto the current posture as the search says, adapts it onto the character with the
+support foot planted where the fighter's foot is and the strike point on the target
+at contact, and hands back a ``StrikePlan`` ready to play.
 """
 
 from __future__ import annotations
 
+import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from server.behaviour.clips import ClipLibrary, anchored, on_character
+from server.adapt import blend, feet, pipeline
+from server.adapt import body as bd
+from server.adapt import representation as rp
+from server.adapt.offline import Clip
 from server.motion import kinematics
 from server.motion.characters import Character
 from server.motion.motion import Motion
+from server.motion.sampling import Pose
+from server.motion.skeleton import Skeleton
+from server.search import features, query
+from server.search.database import Database
 
 BLEND_IN_S = 0.15
+_SIDES = {"LeftToeBase": 0, "LeftFoot": 0, "RightToeBase": 1, "RightFoot": 1}
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,44 +54,169 @@ class StrikePlan:
     reachable: bool
     search_ms: float
     adapt_ms: float
+    source_start: int  # the clip frame the motion starts at
+    source_contact: int  # the clip's contact frame
+    align_yaw_rad: float  # the search's alignment of the clip to the posture
+    align_translation_m: NDArray[np.float64]
     blend_in_s: float = BLEND_IN_S
 
 
-def _contact_point(motion: Motion, frame: int, joint: str) -> NDArray[np.float64]:
-    skel = motion.skeleton
-    _, gpos = kinematics.forward(skel, motion.lrot[frame], motion.lpos_m[frame])
-    return np.asarray(gpos[skel.index(joint)])
+@dataclass(frozen=True)
+class _Chosen:
+    clip: Clip
+    name: str
+    start: int
+    contact: int
+    search_ms: float
+    yaw_rad: float
+    shift_m: NDArray[np.float64]
 
 
-def plan_strike(
-    library: ClipLibrary, order: str, target_root_m: NDArray[np.float64], character: Character
-) -> StrikePlan:
-    """Choose and fit a strike for ``order`` at ``target_root_m`` (fighter root frame, m)."""
-    t0 = time.perf_counter()
-    joint = character.strike_joint(order)
-    best: tuple[float, str, Motion, int] | None = None
-    for entry in library.strikes(order):
-        if entry.contact_frame is None:
-            continue
-        motion = on_character(anchored(entry.motion), library.actor, character)
-        err = float(
-            np.linalg.norm(_contact_point(motion, entry.contact_frame, joint) - target_root_m)
+class Planner:
+    """Search + adaptation over one database (thread-confined caches; one worker thread)."""
+
+    def __init__(
+        self,
+        db: Database,
+        load_clip: Callable[[str], Clip],
+        support_joints: dict[str, str] | None = None,
+        search: query.SearchConfig | None = None,
+    ) -> None:
+        self.db = db
+        self._load_clip = load_clip
+        self._support = dict(support_joints or {})
+        self.search_config = search or query.SearchConfig()
+        self._clips: dict[str, Clip] = {}
+        self._bodies: dict[str, bd.Body] = {}
+        self._lock = threading.Lock()
+
+    def _clip(self, name: str) -> Clip:
+        with self._lock:
+            if name not in self._clips:
+                self._clips[name] = self._load_clip(name)
+            return self._clips[name]
+
+    def _body(self, character: Character) -> bd.Body:
+        with self._lock:
+            if character.name not in self._bodies:
+                self._bodies[character.name] = bd.body_of(character.skeleton)
+            return self._bodies[character.name]
+
+    def plan(
+        self,
+        order: str,
+        target_root_m: NDArray[np.float64],
+        pose_root: Pose,
+        character: Character,
+    ) -> StrikePlan:
+        """Plan ``order`` at ``target_root_m`` from ``pose_root`` (root (3,), lrot (J, 4))."""
+        chosen = self._choose(order, target_root_m, pose_root, character)
+        start_feet = feet.toe_bases(_joint_positions(character.skeleton, pose_root))
+        return self._adapt(order, target_root_m, start_feet, character, chosen)
+
+    def replan(self, plan: StrikePlan, character: Character) -> StrikePlan:
+        """The same clip, alignment and target on another character (a switch mid-strike)."""
+        clip = self._clip(plan.clip).moved(plan.align_yaw_rad, plan.align_translation_m)
+        chosen = _Chosen(
+            clip,
+            plan.clip,
+            plan.source_start,
+            plan.source_contact,
+            0.0,
+            plan.align_yaw_rad,
+            plan.align_translation_m,
         )
-        if best is None or err < best[0]:
-            best = (err, entry.name, motion, entry.contact_frame)
-    if best is None:
-        raise ValueError(f"the motion library has no annotated clip for {order}")
-    t1 = time.perf_counter()
-    err, name, motion, contact = best
-    return StrikePlan(
-        order,
-        name,
-        motion,
-        contact,
-        joint,
-        np.asarray(target_root_m, dtype=np.float64),
-        err,
-        err < 0.01,
-        (t1 - t0) * 1e3,
-        0.0,
+        # The new body's feet go where its own proportions put them: the switch cross-fades.
+        return self._adapt(plan.order, plan.target_root_m, None, character, chosen)
+
+    def _choose(
+        self, order: str, target: NDArray[np.float64], pose_root: Pose, character: Character
+    ) -> _Chosen:
+        t0 = time.perf_counter()
+        res = query.search(
+            self.db,
+            order,
+            target,
+            _posture(pose_root, character),
+            character.height_m,
+            self.search_config,
+        )
+        search_ms = (time.perf_counter() - t0) * 1e3
+        shift = np.asarray(res.align_translation_m, dtype=np.float64)
+        clip = self._clip(res.clip).moved(res.align_yaw_rad, shift)
+        return _Chosen(
+            clip, res.clip, res.start_frame, res.contact_frame, search_ms, res.align_yaw_rad, shift
+        )
+
+    def _adapt(
+        self,
+        order: str,
+        target: NDArray[np.float64],
+        start_feet: NDArray[np.float64] | None,
+        character: Character,
+        chosen: _Chosen,
+    ) -> StrikePlan:
+        t0 = time.perf_counter()
+        clip, start, contact = chosen.clip, chosen.start, chosen.contact
+        planted = clip.planted()
+        support = _SIDES.get(self._support.get(chosen.name, ""))
+        if support is None:
+            support = pipeline.support_side(order, planted, start, contact)
+        _, begin = blend.sync(np.ones((2, 2), bool), 0, planted, support, start, min_hold=1)
+        begin = start if begin < 0 or begin >= contact else begin
+        rep = rp.encode(clip.gpos_m[begin:], clip.grot[begin:], clip.body)
+        skel = character.skeleton
+        s = pipeline.adapt(
+            rep,
+            planted[begin:],
+            self._body(character),
+            order,
+            target,
+            contact - begin,
+            start_feet,
+            support,
+        )
+        motion = Motion.from_root(skel, s.lpos_m[:, 0], s.lrot, clip.frame_time_s)
+        adapt_ms = (time.perf_counter() - t0) * 1e3
+        return StrikePlan(
+            order,
+            chosen.name,
+            motion,
+            contact - begin,
+            character.strike_joint(order),
+            np.asarray(target, dtype=np.float64),
+            float(np.asarray(s.residual_m).reshape(-1)[0]),
+            bool(np.asarray(s.reachable).reshape(-1)[0]),
+            chosen.search_ms,
+            adapt_ms,
+            begin,
+            contact,
+            chosen.yaw_rad,
+            chosen.shift_m,
+        )
+
+
+def _joint_positions(skel: Skeleton, pose_root: Pose) -> NDArray[np.float64]:
+    lpos = skel.offsets_m.copy()
+    lpos[0] = pose_root[0]
+    return kinematics.forward(skel, pose_root[1], lpos)[1]
+
+
+def _posture(pose_root: Pose, character: Character) -> NDArray[np.float64]:
+    skel = character.skeleton
+    lpos = skel.offsets_m.copy()
+    lpos[0] = pose_root[0]
+    return features.posture(skel, pose_root[1], lpos, character.height_m)
+
+
+def builtin_planner(support_joints: dict[str, str] | None = None) -> Planner:
+    """A planner over a database built in memory from the built-in library."""
+    from server.adapt import offline
+    from server.search import build, sources
+
+    clips, actor_height_m = sources.from_library()
+    return Planner(
+        build.build(clips, actor_height_m),
+        lambda name: offline.load_clip(name, None),
+        support_joints,
     )

@@ -23,7 +23,7 @@ from protocol.messages import Event
 from server.behaviour import locomotion
 from server.behaviour.clips import ClipLibrary
 from server.behaviour.fighter import Fighter, State
-from server.behaviour.strike import StrikePlan, plan_strike
+from server.behaviour.strike import Planner, StrikePlan
 from server.behaviour.tracking import HeadTracker
 from server.config import Config
 from server.input.samples import MarkersSample, PoseSample
@@ -56,8 +56,9 @@ class _Pending:
     order_id: int
     order: str
     target_m: NDArray[np.float64]
-    future: Future[StrikePlan]
+    future: Future[StrikePlan] | None  # None until the fighter stands still to plan from
     ordered_s: float
+    planned_s: float | None = None
 
 
 @dataclass
@@ -73,6 +74,7 @@ class World:
         cfg: Config,
         library: ClipLibrary,
         characters: dict[str, Character],
+        planner: Planner,
         submit: Submit,
         now_s: float = 0.0,
     ) -> None:
@@ -80,6 +82,7 @@ class World:
         self.library = library
         self.characters = characters
         self.submit = submit
+        self.planner = planner
         self.tracker = HeadTracker(cfg.tracking)
         self.fighters = {
             f.id: Fighter(f.id, self._character(f.character), library, now_s, None)
@@ -89,6 +92,7 @@ class World:
         self.frame_id = 0
         self._order_ids = itertools.count(1)
         self._pending: dict[int, _Pending] = {}
+        self._replans: dict[int, Future[StrikePlan]] = {}
         self._striking: dict[int, tuple[int, NDArray[np.float64]]] = {}
         self._events: list[Event] = []
         self._skeleton_changed: list[int] = []
@@ -132,14 +136,18 @@ class World:
         assert target is not None
         oid = next(self._order_ids)
         self.target_m = target
-        fighter = self.fighters[fid]
-        target_root = quat.apply(
-            quat.inv(quat.yaw_rotation(fighter.yaw_rad)), target - fighter.root_m
-        )
-        character = fighter.character
-        job = self.submit(lambda: plan_strike(self.library, order, target_root, character))
-        self._pending[fid] = _Pending(oid, order, target, job, now_s)
+        pending = _Pending(oid, order, target, None, now_s)
+        self._pending[fid] = pending
+        if self.fighters[fid].state != State.MOVING:
+            self._submit_plan(pending, self.fighters[fid], now_s)
         return Answer(True, order_id=oid)
+
+    def _submit_plan(self, pending: _Pending, fighter: Fighter, now_s: float) -> None:
+        """Plan in the frame the strike will start from (a step in progress finishes first)."""
+        target_root = fighter.to_root_frame(pending.target_m)
+        character, pose, order = fighter.character, fighter.pose_root(now_s), pending.order
+        pending.future = self.submit(lambda: self.planner.plan(order, target_root, pose, character))
+        pending.planned_s = now_s
 
     def _fighter_id(self, fighter_id: int | None) -> int:
         return next(iter(self.fighters)) if fighter_id is None else fighter_id
@@ -164,7 +172,13 @@ class World:
                 False,
                 reason=f"unknown character {name!r}; known: {', '.join(sorted(self.characters))}",
             )
-        self.fighters[fid].set_character(self.characters[name], now_s)
+        fighter = self.fighters[fid]
+        fighter.set_character(self.characters[name], now_s)
+        plan = fighter.playing.plan
+        if plan is not None and fid not in self._pending:
+            # Mid-strike: the same strike, re-adapted to the new body (the switch cross-fades).
+            character = fighter.character
+            self._replans[fid] = self.submit(lambda: self.planner.replan(plan, character))
         self._skeleton_changed.append(fid)
         self._events.append(
             Event("character_changed", now_s, fighter_id=fid, extra={"character": name})
@@ -178,7 +192,8 @@ class World:
         self._tracking_events(now_s, head.tracking == "lost")
         for fid, fighter in self.fighters.items():
             self._start_ready_strike(fid, fighter, now_s)
-            for what in fighter.update(now_s, head):
+            self._swap_ready_replan(fid, fighter, now_s)
+            for what in fighter.update(now_s, head, hold=fid in self._pending):
                 self._strike_event(fid, fighter, what, now_s)
         out = TickOutput(self._frame(now_s), self._events, self._skeleton_changed)
         self._events, self._skeleton_changed = [], []
@@ -205,8 +220,11 @@ class World:
         pending = self._pending.get(fid)
         if pending is None or fighter.state == State.MOVING:
             return  # a step finishes first: strikes start from planted feet
-        if not pending.future.done() and now_s - pending.ordered_s < 1.5 / self.cfg.rate_hz:
-            # A plan ordered since the last tick is usually a millisecond away: worth a short wait.
+        if pending.future is None:
+            self._submit_plan(pending, fighter, now_s)
+        assert pending.future is not None and pending.planned_s is not None
+        if not pending.future.done() and now_s - pending.planned_s < 1.5 / self.cfg.rate_hz:
+            # A plan submitted since the last tick is usually a few ms away: worth a short wait.
             wait([pending.future], timeout=self.cfg.plan_wait_ms / 1e3)
         if not pending.future.done():
             return
@@ -225,7 +243,7 @@ class World:
                 )
             )
             return
-        fighter.start_strike(plan, now_s)
+        fighter.start_strike(plan, now_s, 1.0 / self.cfg.rate_hz)
         self._striking[fid] = (pending.order_id, pending.target_m)
         self._events.append(
             Event(
@@ -244,6 +262,14 @@ class World:
                 },
             )
         )
+
+    def _swap_ready_replan(self, fid: int, fighter: Fighter, now_s: float) -> None:
+        job = self._replans.get(fid)
+        if job is None or not job.done():
+            return
+        del self._replans[fid]
+        if job.exception() is None:
+            fighter.swap_plan(job.result(), now_s)
 
     def _strike_event(self, fid: int, fighter: Fighter, what: str, now_s: float) -> None:
         order_id, target = self._striking.get(fid, (None, None))
