@@ -12,6 +12,7 @@ shortest arc onto the direction its endpoints now give, so twists are kept.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,15 +20,13 @@ from numpy.typing import NDArray
 from server.adapt import body as bd
 from server.adapt import limb, spline, vec
 from server.adapt.body import Body
-from server.adapt.representation import Rep, limb_frames, swivel_refs
+from server.adapt.representation import Rep, swivel_refs_mat
 from server.motion import humanoid
 
 Array = NDArray[np.float64]
 Index = NDArray[np.int64]
 #: Height of a toe-base or toe-tip joint standing on the floor (the sole is at 0).
 FLOOR_CLEARANCE_M = humanoid.TOE_BASE_HEIGHT_M
-_UPPER = np.arange(4, 16)  # Neck .. RightFist: what rides on the chest
-_Y = np.array([0.0, 1.0, 0.0])
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,42 +60,58 @@ class Posed:
 
     Attributes:
         gpos_m: ``(..., J, 3)`` world joint positions, metres.
-        grot: ``(..., J, 4)`` world orientations.
+        rot_m: ``(..., J, 3, 3)`` world orientations as rotation matrices (the
+            quaternions ``grot`` are derived on demand: the hot path never needs them).
         swivel: ``(..., 4, 3)`` unit direction of each limb's elbow/knee half-plane.
     """
 
     gpos_m: Array
-    grot: Array
+    rot_m: Array
     swivel: Array
 
     def __post_init__(self) -> None:
         s = self.gpos_m.shape[:-2]
         if (
             self.gpos_m.shape[-2:] != (bd.J, 3)
-            or self.grot.shape != (*s, bd.J, 4)
+            or self.rot_m.shape != (*s, bd.J, 3, 3)
             or (self.swivel.shape != (*s, 4, 3))
         ):
-            raise ValueError("gpos_m (..., J, 3), grot (..., J, 4), swivel (..., 4, 3) disagree")
+            raise ValueError(
+                "gpos_m (..., J, 3), rot_m (..., J, 3, 3), swivel (..., 4, 3) disagree"
+            )
+
+    @cached_property
+    def grot(self) -> Array:
+        """``(..., J, 4)`` world orientations as quaternions (x, y, z, w)."""
+        return vec.quat_of_mat(self.rot_m)
+
+    def take(self, index: Index | slice) -> Posed:
+        """The poses at ``index`` along the axis just before the joints (frames)."""
+        return Posed(
+            self.gpos_m[..., index, :, :], self.rot_m[..., index, :, :, :],
+            self.swivel[..., index, :, :],
+        )
 
 
-def _rigid(gpos: Array, grot: Array, joints: Index, bone: Array) -> None:
+def _offsets(bone: Array) -> Array:
+    """``(..., J, 3)`` every bone's rest offset in its parent's frame."""
+    return bd.rest_dirs() * bone[..., None]
+
+
+def _rigid(gpos: Array, rot: Array, joints: Index, off: Array) -> None:
     par = bd.parents()[joints]
-    off = bd.rest_dirs()[joints] * bone[..., joints, None]
-    gpos[..., joints, :] = gpos[..., par, :] + vec.rotate(grot[..., par, :], off)
+    gpos[..., joints, :] = gpos[..., par, :] + vec.apply(rot[..., par, :, :], off[..., joints, :])
 
 
-def _feet(ankle: Array, grot: Array, bone: Array, feet: FootTargets) -> Array:
+def _feet(ankle: Array, rot: Array, off: Array, feet: FootTargets) -> Array:
     """Ankles moved so the balls of the feet are where ``feet`` says, above the floor."""
-    dirs = bd.rest_dirs()
-    bi, ti = bd.TOE_BASES, bd.TOE_TIPS
-    off_tb = vec.rotate(grot[..., bd.FEET, :], dirs[bi] * bone[..., bi, None])
-    off_tt = vec.rotate(grot[..., bi, :], dirs[ti] * bone[..., ti, None])
-    floor_y = FLOOR_CLEARANCE_M - np.minimum(off_tt[..., 1], 0.0)
+    off_tb = vec.apply(rot[..., bd.FEET, :, :], off[..., bd.TOE_BASES, :])
+    tip_y = vec.apply(rot[..., bd.TOE_BASES, 1:2, :], off[..., bd.TOE_TIPS, :])[..., 0]
+    floor_y = FLOOR_CLEARANCE_M - np.minimum(tip_y, 0.0)
     free = ankle + off_tb
-    planted = np.concatenate((feet.pos_m[..., :1], floor_y[..., None], feet.pos_m[..., 2:]), -1)
     w = feet.weight[..., None]
-    tb = w * planted + (1.0 - w) * free
-    tb[..., 1] = np.maximum(tb[..., 1], floor_y)
+    tb = w * feet.pos_m + (1.0 - w) * free
+    tb[..., 1] = np.maximum(w[..., 0] * floor_y + (1.0 - w[..., 0]) * free[..., 1], floor_y)
     return tb - off_tb
 
 
@@ -110,81 +125,94 @@ def _pelvis_drop(hips: Array, ankles: Array, leg_m: Array) -> Array:
     return np.maximum(np.max(np.where(n2 > r * r, drop, 0.0), axis=-1), 0.0)
 
 
-def _spine(rep: Rep, body: Body, gpos: Array, grot: Array) -> None:
-    """Spine1, Spine2, Neck from the spline resampled at this body's bone fractions."""
+#: Which spine level's accumulated swing each joint Spine..RightFist takes (the
+#: last one for everything above the spine).
+_SWUNG = np.arange(1, 16)
+_SWUNG_LEVEL = np.minimum(np.arange(15), 2)
+
+
+def _spine(rep: Rep, body: Body, gpos: Array, rot: Array) -> None:
+    """Spine1, Spine2, Neck from the spline resampled at this body's bone fractions;
+    each level swung by the shortest arc, the swing carried up the chain."""
     w = spline.weights(rep.spine_u, spline.knots(body.spine_m()))
     pts = w @ rep.spine_n
-    target = vec.rotate(grot[..., :1, :], vec.unit(pts[..., 2:, :] - pts[..., 1:-1, :]))
-    dirs, bone = bd.rest_dirs(), body.bone_m
-    cum = np.zeros_like(grot[..., 0, :])
-    cum[..., 3] = 1.0
-    for k in range(1, len(bd.SPINE) - 1):
-        j, child = bd.SPINE[k], bd.SPINE[k + 1]
-        rk = vec.qmul(cum, grot[..., j, :])
-        corr = vec.between(vec.rotate(rk, dirs[child]), target[..., k - 1, :])
-        cum = vec.qmul(corr, cum)
-        grot[..., j, :] = vec.qmul(corr, rk)
-        gpos[..., child, :] = gpos[..., j, :] + target[..., k - 1, :] * bone[..., child, None]
-    grot[..., _UPPER, :] = vec.qmul(cum[..., None, :], grot[..., _UPPER, :])
+    target = vec.apply(rot[..., :1, :, :], vec.unit(pts[..., 2:, :] - pts[..., 1:-1, :]))
+    cur = vec.apply(rot[..., bd.SPINE[1:4], :, :], bd.rest_dirs()[bd.SPINE[2:]])
+    cum = vec.mat_between(cur[..., 0, :], target[..., 0, :])
+    levels = [cum]
+    for k in (1, 2):
+        cum = vec.mat_between(vec.apply(cum, cur[..., k, :]), target[..., k, :]) @ cum
+        levels.append(cum)
+    swing = np.stack(levels, axis=-3)[..., _SWUNG_LEVEL, :, :]
+    rot[..., _SWUNG, :, :] = swing @ rot[..., _SWUNG, :, :]
+    steps = target * body.bone_m[..., bd.SPINE[2:], None]
+    gpos[..., bd.SPINE[2:], :] = gpos[..., bd.SPINE[1:2], :] + np.cumsum(steps, axis=-2)
 
 
-def _limbs(rep: Rep, body: Body, gpos: Array, grot: Array, ankles: Array) -> Array:
+def _limbs(rep: Rep, body: Body, gpos: Array, rot: Array, ankles: Array) -> Array:
     """Wrists from l_i, ankles as given, then elbows and knees; returns the swivels."""
     a_m, b_m = body.limb_m()
-    frames = limb_frames(grot)
+    frames = rot[..., bd.LIMB_FRAME, :, :]
     root = gpos[..., bd.LIMB_ROOT, :]
-    wrists = (
-        root[..., :2, :]
-        + vec.rotate(frames[..., :2, :], rep.limb_l[..., :2, :]) * ((a_m + b_m)[..., :2, None])
+    wrists = root[..., :2, :] + vec.apply(frames[..., :2, :, :], rep.limb_l[..., :2, :]) * (
+        (a_m + b_m)[..., :2, None]
     )
     ends, _ = limb.reach(root, np.concatenate((wrists, ankles), axis=-2), a_m, b_m)
-    swivel = limb.swivel_dir(vec.unit(ends - root), rep.limb_alpha, swivel_refs(frames))
+    swivel = limb.swivel_dir(vec.unit(ends - root), rep.limb_alpha, swivel_refs_mat(frames))
     gpos[..., bd.LIMB_END, :] = ends
     gpos[..., bd.LIMB_MID, :] = limb.middle(root, ends, swivel, a_m, b_m)
     return swivel
 
 
-def swing_limbs(gpos: Array, grot: Array) -> None:
-    """Upper arms, forearms, thighs and shins turned onto their new directions."""
-    dirs = bd.rest_dirs()
-    for j, child in ((bd.LIMB_ROOT, bd.LIMB_MID), (bd.LIMB_MID, bd.LIMB_END)):
-        cur = vec.rotate(grot[..., j, :], dirs[child])
-        corr = vec.between(cur, gpos[..., child, :] - gpos[..., j, :])
-        grot[..., j, :] = vec.qmul(corr, grot[..., j, :])
+_SWING = np.concatenate((bd.LIMB_ROOT, bd.LIMB_MID))
+_SWING_CHILD = np.concatenate((bd.LIMB_MID, bd.LIMB_END))
+
+
+def swing_limbs(gpos: Array, rot: Array, limbs: Index | slice = slice(None)) -> None:
+    """Upper arms, forearms, thighs and shins (of ``limbs``, default all) turned onto
+    their new directions; the segments are independent, so one swing turns them all."""
+    j = _SWING.reshape(2, 4)[:, limbs].ravel()
+    child = _SWING_CHILD.reshape(2, 4)[:, limbs].ravel()
+    cur = vec.apply(rot[..., j, :, :], bd.rest_dirs()[child])
+    corr = vec.mat_between(cur, gpos[..., child, :] - gpos[..., j, :])
+    rot[..., j, :, :] = corr @ rot[..., j, :, :]
+
+
+_DISTAL = np.concatenate((bd.FISTS, bd.TOE_BASES))
 
 
 def decode(rep: Rep, body: Body, feet: FootTargets | None = None) -> Posed:
     """Poses of ``rep`` on ``body`` (leading shapes broadcast), feet fixed to ``feet``."""
     shape = np.broadcast_shapes(rep.shape, body.shape)
-    bone = np.broadcast_to(body.bone_m, (*shape, bd.J))
-    grot = np.array(np.broadcast_to(rep.rot, (*shape, bd.J, 4)))
+    rot = np.array(np.broadcast_to(rep.rot_mat, (*shape, bd.J, 3, 3)))
+    off = _offsets(body.bone_m)
     gpos = np.zeros((*shape, bd.J, 3))
     leg_m = body.leg_m()
     gpos[..., 0, :] = rep.root_n * leg_m[..., None]
-    _rigid(gpos, grot, bd.RIGID_ROOTS[2:], bone)
+    _rigid(gpos, rot, bd.RIGID_ROOTS[2:], off)
     hips = gpos[..., bd.RIGID_ROOTS[2:], :]
-    ankles = hips + vec.rotate(grot[..., :1, :], rep.limb_l[..., 2:, :]) * leg_m[..., None, None]
+    ankles = hips + vec.apply(rot[..., :1, :, :], rep.limb_l[..., 2:, :]) * leg_m[..., None, None]
     if feet is not None:
-        ankles = _feet(ankles, grot, bone, feet)
+        ankles = _feet(ankles, rot, off, feet)
     drop = _pelvis_drop(hips, ankles, np.broadcast_to(leg_m, shape))
-    gpos[..., 0, :] -= drop[..., None] * _Y
-    _rigid(gpos, grot, bd.SPINE[1:2], bone)
-    _spine(rep, body, gpos, grot)
-    _rigid(gpos, grot, bd.RIGID_UPPER, bone)
-    _rigid(gpos, grot, bd.RIGID_ROOTS, bone)
-    swivel = _limbs(rep, body, gpos, grot, ankles)
-    for group in (bd.FISTS, bd.TOE_BASES, bd.TOE_TIPS):
-        _rigid(gpos, grot, group, bone)
-    swing_limbs(gpos, grot)
-    return Posed(gpos, grot, swivel)
+    gpos[..., 0, 1] -= drop
+    _rigid(gpos, rot, bd.SPINE[1:2], off)
+    _spine(rep, body, gpos, rot)
+    _rigid(gpos, rot, bd.RIGID_UPPER, off)
+    _rigid(gpos, rot, bd.RIGID_ROOTS, off)
+    swivel = _limbs(rep, body, gpos, rot, ankles)
+    _rigid(gpos, rot, _DISTAL, off)
+    _rigid(gpos, rot, bd.TOE_TIPS, off)
+    swing_limbs(gpos, rot)
+    return Posed(gpos, rot, swivel)
 
 
 def local(posed: Posed, body: Body) -> tuple[Array, Array]:
     """Local rotations and translations ``(..., J, 4)``, ``(..., J, 3)`` for a BVH on ``body``."""
-    grot = posed.grot
-    lrot = grot.copy()
+    rot = posed.rot_m
+    lmat = rot.copy()
     par = bd.parents()[1:]
-    lrot[..., 1:, :] = vec.qmul(grot[..., par, :] * np.array([-1.0, -1, -1, 1]), grot[..., 1:, :])
+    lmat[..., 1:, :, :] = np.swapaxes(rot[..., par, :, :], -1, -2) @ rot[..., 1:, :, :]
     lpos = np.array(np.broadcast_to(body.offsets_m(), posed.gpos_m.shape))
     lpos[..., 0, :] = posed.gpos_m[..., 0, :]
-    return lrot, lpos
+    return vec.quat_of_mat(lmat), lpos

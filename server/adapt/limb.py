@@ -70,6 +70,6 @@ def middle(root: Array, end: Array, swivel: Array, a_m: Array, b_m: Array) -> Ar
 def carry_swivel(swivel: Array, old_axis: Array, new_axis: Array) -> Array:
     """The swivel direction moved with the limb axis by the shortest arc (keeps alpha
     relative to the limb's own motion, free of the reference's singular axis)."""
-    moved = vec.rotate(vec.between(old_axis, new_axis), swivel)
+    moved = vec.apply(vec.mat_between(vec.unit(old_axis), new_axis), swivel)
     n = vec.unit(new_axis)
     return vec.unit(moved - vec.dot(moved, n)[..., None] * n)

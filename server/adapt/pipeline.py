@@ -103,14 +103,9 @@ def adapt(
     eff = posed.gpos_m[..., c.effector, :]
     d_c = np.asarray(target_m, dtype=np.float64)[..., None, :] - eff[..., contact : contact + 1, :]
     active = np.flatnonzero(w > 0.0)
-    sub = dc.Posed(
-        posed.gpos_m[..., active, :, :],
-        posed.grot[..., active, :, :],
-        posed.swivel[..., active, :, :],
-    )
-    solved = sv.solve(sub, body, order, eff[..., active, :] + w[active, None] * d_c)
-    g, r, s = posed.gpos_m.copy(), posed.grot.copy(), posed.swivel.copy()
-    g[..., active, :, :], r[..., active, :, :] = solved.posed.gpos_m, solved.posed.grot
+    solved = sv.solve(posed.take(active), body, order, eff[..., active, :] + w[active, None] * d_c)
+    g, r, s = posed.gpos_m, posed.rot_m, posed.swivel  # decode's own arrays: not shared
+    g[..., active, :, :], r[..., active, :, :, :] = solved.posed.gpos_m, solved.posed.rot_m
     s[..., active, :, :] = solved.posed.swivel
     out = dc.Posed(g, r, s)
     parts = np.zeros(g.shape[:-2], dtype=np.int64)

@@ -19,6 +19,7 @@ Nothing here is in metres: ``decode`` multiplies by a character's lengths.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -72,10 +73,18 @@ class Rep:
     def shape(self) -> tuple[int, ...]:
         return self.root_n.shape[:-1]
 
+    @cached_property
+    def rot_mat(self) -> Array:
+        """``(*S, J, 3, 3)`` ``rot`` as matrices (what ``decode`` works with), computed
+        once per ``Rep`` and carried by ``take``; read-only."""
+        m = vec.mat_of_quat(self.rot)
+        m.flags.writeable = False
+        return m
+
     def take(self, index: NDArray[np.int64] | int | slice) -> Rep:
         """The poses at ``index`` along the first leading axis (frames, usually)."""
         u = self.spine_u if self.spine_u.ndim == 1 else self.spine_u[index]
-        return Rep(
+        out = Rep(
             self.root_n[index],
             self.rot[index],
             self.spine_n[index],
@@ -83,6 +92,9 @@ class Rep:
             self.limb_l[index],
             self.limb_alpha[index],
         )
+        if "rot_mat" in self.__dict__:  # already converted: slice, do not redo
+            out.__dict__["rot_mat"] = self.rot_mat[index]
+        return out
 
 
 def limb_frames(grot: Array) -> Array:
@@ -93,6 +105,16 @@ def limb_frames(grot: Array) -> Array:
 def swivel_refs(frame_rot: Array) -> Array:
     """``(..., 4, 3)`` the swivel reference a_i of each limb, in the world."""
     return vec.rotate(frame_rot, bd.SWIVEL_REF)
+
+
+#: Sign of each limb's swivel reference (+X or -X of its frame, see ``body.SWIVEL_REF``).
+_SWIVEL_SIGN = bd.SWIVEL_REF[:, :1]
+
+
+def swivel_refs_mat(frame_mat: Array) -> Array:
+    """``(..., 4, 3)`` ``swivel_refs`` from limb frames as matrices ``(..., 4, 3, 3)``:
+    the references are +-X, so they are the frames' first columns."""
+    return frame_mat[..., :, 0] * _SWIVEL_SIGN
 
 
 def encode(gpos_m: Array, grot: Array, body: Body) -> Rep:

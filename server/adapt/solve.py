@@ -3,14 +3,22 @@ and characters.
 
 The strike point (fist or toe tip) must reach a target. When the limb alone can
 reach it, only l_i changes (the end is set directly, the swivel carried along, so
-alpha_i and the style are kept). Otherwise a CCD-like iteration: the limb is
-stretched towards the target, then the inner part (the clavicle for punches, the
-pelvis about the support hip for kicks) and the outer part (the trunk about the
-abdomen, or the whole body leaning about the support ankle) each turn to align
-the pivot->strike point with pivot->target, within a joint limit, distal first,
-until within tolerance or the iteration cap. Only the two accumulated rotations
-are iterated; the skeleton is moved once at the end. The support foot is never
-in a moving set, so it stays planted.
+alpha_i and the style are kept). Otherwise figure 10's sweep, distal first: the
+inner part (the clavicle for punches, the pelvis about the support hip for kicks)
+turns about its pivot, then the outer part (the trunk about the abdomen, or the
+whole body leaning about the support ankle), each within a joint limit, repeated
+until the limb reaches or nothing improves.
+
+Each step is solved in closed form rather than by a CCD alignment that creeps up
+on the answer. The hand (or foot) rides rigidly on the turning part, so the limb
+reaches the target exactly when the point ``limb root + (strike point - limb end)``
+comes within the limb's reach of it; a turn about a pivot moves that point on a
+sphere, and the smallest turn that brings it within reach (no twist, so the style
+is kept) is a rotation in the plane of pivot->point and pivot->target whose angle
+follows from the law of cosines. One sweep settles every reachable target; an
+unreachable one ends with both parts at their limits, aimed at the target, after a
+few sweeps. Only the two part rotations are solved; the skeleton is moved once at
+the end, and the support foot is never in a moving set, so it stays planted.
 """
 
 from __future__ import annotations
@@ -28,11 +36,15 @@ from server.adapt.decode import Posed, swing_limbs
 Array = NDArray[np.float64]
 Index = NDArray[np.int64]
 ORDERS = ("punch-left", "punch-right", "kick-left", "kick-right")
-TOLERANCE_M = 5e-4
 REACHED_M = 0.01  # the issue's hit criterion
-MAX_ITERATIONS = 40
-#: Stop once no pose gains this much in an iteration (an unreachable one sits at its limits).
-STALL_M = 2e-5
+#: Sweeps of figure 10 at most (reachable targets need one; unreachable ones stall
+#: after two to four).
+MAX_ITERATIONS = 8
+#: The parts aim this far inside the limb's reach, so the limb then meets the
+#: target exactly despite rounding.
+MARGIN_M = 1e-4
+#: Stop once no pose gains this much in a sweep (an unreachable one sits at its limits).
+STALL_M = 1e-5
 _ALL = np.arange(bd.J)
 
 
@@ -88,68 +100,92 @@ class Solved:
     parts: NDArray[np.int64]
 
 
-def _state(p: Posed, c: Chain, qi: Array, qo: Array) -> tuple[Array, Array, Array]:
-    """Inner pivot, limb root and end->strike offset under the part rotations."""
+def _swing(
+    v: Array, t: Array, radius: Array, limit: float, active: NDArray[np.bool_]
+) -> tuple[Array, Array]:
+    """The smallest rotation (matrix, and its angle) about the origin bringing point
+    ``v`` within ``radius`` of point ``t``, the angle clamped to ``limit``; identity
+    where ``active`` is false or ``v`` and ``t`` are aligned (turning cannot help)."""
+    w = vec.cross(v, t)
+    sin_vt, cos_vt = vec.norm(w), vec.dot(v, t)  # |v||t| sin, cos of their angle
+    vv, tt = vec.dot(v, v), vec.dot(t, t)
+    vt = np.sqrt(vv * tt)
+    phi = np.arctan2(sin_vt, cos_vt)
+    # |R v - t|^2 = vv + tt - 2 vt cos(phi - theta) = radius^2 at the smallest theta;
+    # beyond reach (c > 1), turning the whole way (theta = phi) comes closest.
+    c = (vv + tt - radius * radius) / np.maximum(2.0 * vt, 1e-18)
+    theta = np.clip(phi - np.arccos(np.clip(c, -1.0, 1.0)), 0.0, limit)
+    theta = np.where(active & (sin_vt > 1e-15), theta, 0.0)
+    return vec.mat_axis_angle(w / np.maximum(sin_vt, 1e-300)[..., None], theta), theta
+
+
+def _iterate(
+    p: Posed, body: Body, c: Chain, target: Array
+) -> tuple[Array, Array, Array, Array]:
+    """The inner and outer part rotations (world matrices, about their rest pivots)
+    and their angles.
+
+    ``v`` is the inner pivot -> (limb root + hand) vector, which the inner rotation
+    ``m_i`` turns; ``s = p1 - p0 + m_i v`` is what the outer rotation ``m_o`` turns
+    about ``p0``. The limb reaches when ``|target - p0 - m_o s| <= reach``.
+    """
     g = p.gpos_m
-    p0, p1 = g[..., c.outer[0], :], g[..., c.inner[0], :]
-    end, root = g[..., bd.LIMB_END[c.limb], :], g[..., bd.LIMB_ROOT[c.limb], :]
-    pivot = p0 + vec.rotate(qo, p1 - p0)
-    both = vec.qmul(qo, qi)
-    return pivot, pivot + vec.rotate(both, root - p1), vec.rotate(both, g[..., c.effector, :] - end)
-
-
-def _align(pivot: Array, have: Array, want: Array) -> Array:
-    return vec.between(have - pivot, want - pivot)
-
-
-def _iterate(p: Posed, body: Body, c: Chain, target: Array) -> tuple[Array, Array]:
-    """The inner and outer part rotations (world, about their rest pivots)."""
     a_m, b_m = (x[..., c.limb] for x in body.limb_m())
-    shape = target.shape[:-1]
-    qi = np.zeros((*shape, 4))
-    qi[..., 3] = 1.0
-    qo = qi.copy()
-    p0 = np.broadcast_to(p.gpos_m[..., c.outer[0], :], target.shape)
-    before = np.full(shape, np.inf)
+    radius = limb.MAX_STRETCH * (a_m + b_m) - MARGIN_M
+    p0, p1 = g[..., c.outer[0], :], g[..., c.inner[0], :]
+    hand = g[..., c.effector, :] - g[..., bd.LIMB_END[c.limb], :]
+    v = g[..., bd.LIMB_ROOT[c.limb], :] + hand - p1
+    d10, t_o = p1 - p0, target - p0
+    need = vec.norm(t_o - d10 - v) > radius + MARGIN_M  # beyond the limb alone
+    m_o = m_i = np.broadcast_to(np.eye(3), (*target.shape, 3))
+    th_o = th_i = np.zeros(target.shape[:-1])
+    if not np.any(need):
+        return m_i, m_o, th_i, th_o
+    before = np.full(target.shape[:-1], np.inf)
     for _ in range(MAX_ITERATIONS):
-        pivot, root, h = _state(p, c, qi, qo)
-        end, _ = limb.reach(root, target - h, a_m, b_m)
-        strike = end + h
-        res = vec.norm(strike - target)
-        if np.all((res < TOLERANCE_M) | (before - res < STALL_M)):
+        m_i, th_i = _swing(v, vec.apply_t(m_o, t_o) - d10, radius, c.inner[2], need)
+        s = d10 + vec.apply(m_i, v)
+        short = need & (vec.norm(t_o - s) > radius + 0.5 * MARGIN_M)
+        m_o, th_o = _swing(s, t_o, radius, c.outer[2], short)
+        gap = vec.norm(t_o - vec.apply(m_o, s)) - radius
+        if np.all((gap <= 0.5 * MARGIN_M) | (before - gap < STALL_M)):
             break
-        before = res
-        dq = _align(pivot, strike, target)
-        qinv = qo * np.array([-1.0, -1, -1, 1])
-        qi = vec.clamp_angle(vec.qmul(vec.qmul(vec.qmul(qinv, dq), qo), qi), c.inner[2])
-        pivot, root, h = _state(p, c, qi, qo)
-        end, _ = limb.reach(root, target - h, a_m, b_m)
-        qo = vec.clamp_angle(vec.qmul(_align(p0, end + h, target), qo), c.outer[2])
-    return qi, qo
+        before = gap
+    return m_i, m_o, th_i, th_o
 
 
-def _turn(g: Array, r: Array, joints: Index, pivot: Array, q: Array) -> None:
-    q1, p1 = q[..., None, :], pivot[..., None, :]
-    g[..., joints, :] = p1 + vec.rotate(q1, g[..., joints, :] - p1)
-    r[..., joints, :] = vec.qmul(q1, r[..., joints, :])
+def _sets(c: Chain) -> tuple[Index, Index]:
+    """The joints both parts move (inner) and those only the outer part moves."""
+    return c.inner[1], np.setdiff1d(c.outer[1], c.inner[1])
 
 
-def _apply(p: Posed, body: Body, c: Chain, target: Array, qi: Array, qo: Array) -> Posed:
-    g, r = p.gpos_m.copy(), p.grot.copy()
+def _turn(g: Array, r: Array, joints: Index, pivot: Array, to: Array, m: Array) -> None:
+    """Joints ``pivot + m (x - pivot)`` moved to ``to``, their orientations turned by ``m``."""
+    m1 = m[..., None, :, :]
+    g[..., joints, :] = to[..., None, :] + vec.apply(m1, g[..., joints, :] - pivot[..., None, :])
+    r[..., joints, :, :] = m1 @ r[..., joints, :, :]
+
+
+def _apply(p: Posed, body: Body, c: Chain, target: Array, m_i: Array | None, m_o: Array
+           ) -> Posed:
+    g, r = p.gpos_m.copy(), p.rot_m.copy()
     k = c.limb
-    _turn(g, r, c.outer[1], g[..., c.outer[0], :].copy(), qo)
-    world_qi = vec.qmul(vec.qmul(qo, qi), qo * np.array([-1.0, -1, -1, 1]))
-    _turn(g, r, c.inner[1], g[..., c.inner[0], :].copy(), world_qi)
+    swivel = p.swivel.copy()
+    if m_i is not None:
+        both_set, outer_only = _sets(c)
+        p0, p1 = p.gpos_m[..., c.outer[0], :], p.gpos_m[..., c.inner[0], :]
+        both = m_o @ m_i
+        _turn(g, r, outer_only, p0, p0, m_o)
+        _turn(g, r, both_set, p1, p0 + vec.apply(m_o, p1 - p0), both)
+        swivel[..., k, :] = vec.apply(both, p.swivel[..., k, :])
     root, old_end = g[..., bd.LIMB_ROOT[k], :], g[..., bd.LIMB_END[k], :].copy()
     h = g[..., c.effector, :] - old_end
     a_m, b_m = (x[..., k] for x in body.limb_m())
     end, _ = limb.reach(root, target - h, a_m, b_m)
-    swivel = p.swivel.copy()
-    turned = vec.rotate(vec.qmul(qo, qi), p.swivel[..., k, :])
-    swivel[..., k, :] = limb.carry_swivel(turned, old_end - root, end - root)
+    swivel[..., k, :] = limb.carry_swivel(swivel[..., k, :], old_end - root, end - root)
     g[..., c.distal, :] += (end - old_end)[..., None, :]
     g[..., bd.LIMB_MID[k], :] = limb.middle(root, end, swivel[..., k, :], a_m, b_m)
-    swing_limbs(g, r)
+    swing_limbs(g, r, np.array([k]))
     return Posed(g, r, swivel)
 
 
@@ -158,12 +194,12 @@ def solve(p: Posed, body: Body, order: str, target_m: Array) -> Solved:
     the poses) in every pose of ``p`` on ``body``."""
     c = chain(order)
     target = np.array(np.broadcast_to(target_m, (*p.gpos_m.shape[:-2], 3)), dtype=np.float64)
-    qi, qo = _iterate(p, body, c, target)
-    out = _apply(p, body, c, target, qi, qo)
+    m_i, m_o, th_i, th_o = _iterate(p, body, c, target)
+    turned = bool(np.any(th_i > 0.0) or np.any(th_o > 0.0))
+    out = _apply(p, body, c, target, m_i if turned else None, m_o)
     res = vec.norm(out.gpos_m[..., c.effector, :] - target)
-    parts = 1 + (vec.angle_of(qi) > 1e-9).astype(np.int64) + (vec.angle_of(qo) > 1e-9)
+    parts = 1 + (th_i > 1e-9).astype(np.int64) + (th_o > 1e-9)
     return Solved(out, res, res < REACHED_M, parts.astype(np.int64))
-
 
 def displacement_weights(n_frames: int, start: int, contact: int, end: int) -> Array:
     """``(F,)`` weight of d(t_c) at each frame: 0 before ``start``, a minimum-jerk ramp
