@@ -134,7 +134,7 @@ _SWUNG_LEVEL = np.minimum(np.arange(15), 2)
 def _spine(rep: Rep, body: Body, gpos: Array, rot: Array) -> None:
     """Spine1, Spine2, Neck from the spline resampled at this body's bone fractions;
     each level swung by the shortest arc, the swing carried up the chain."""
-    w = spline.weights(rep.spine_u, spline.knots(body.spine_m()))
+    w = spline.resampling(rep.spine_u, body.spine_m())
     pts = w @ rep.spine_n
     target = vec.apply(rot[..., :1, :, :], vec.unit(pts[..., 2:, :] - pts[..., 1:-1, :]))
     cur = vec.apply(rot[..., bd.SPINE[1:4], :, :], bd.rest_dirs()[bd.SPINE[2:]])

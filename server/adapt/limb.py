@@ -50,7 +50,7 @@ def reach(root: Array, target: Array, a_m: Array, b_m: Array) -> tuple[Array, ND
     d = vec.norm(v)
     lo = np.abs(a_m - b_m) * 1.0001 + 1e-9
     hi = MAX_STRETCH * (a_m + b_m)
-    dc = np.clip(d, lo, hi)
+    dc = np.minimum(np.maximum(d, lo), hi)  # np.clip costs several times more here
     end = root + v * (dc / np.maximum(d, 1e-12))[..., None]
     return end, d <= hi
 

@@ -24,6 +24,7 @@ the end, and the support foot is never in a moving set, so it stays planted.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -48,7 +49,7 @@ STALL_M = 1e-5
 _ALL = np.arange(bd.J)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Chain:
     """What moves for one order: limb ``k`` (0..3 = la, ra, ll, rl), its strike point,
     the rigid distal joints, and the inner/outer parts (pivot, moved joints, limit)."""
@@ -64,6 +65,7 @@ def _but(*excluded: int) -> Index:
     return np.setdiff1d(_ALL, np.array(excluded))
 
 
+@cache
 def chain(order: str) -> Chain:
     """The solving chain of ``order`` (``kick-left``...; ValueError if unknown)."""
     if order not in ORDERS:
@@ -114,7 +116,8 @@ def _swing(
     # |R v - t|^2 = vv + tt - 2 vt cos(phi - theta) = radius^2 at the smallest theta;
     # beyond reach (c > 1), turning the whole way (theta = phi) comes closest.
     c = (vv + tt - radius * radius) / np.maximum(2.0 * vt, 1e-18)
-    theta = np.clip(phi - np.arccos(np.clip(c, -1.0, 1.0)), 0.0, limit)
+    turn = phi - np.arccos(np.maximum(np.minimum(c, 1.0), -1.0))
+    theta = np.minimum(np.maximum(turn, 0.0), limit)
     theta = np.where(active & (sin_vt > 1e-15), theta, 0.0)
     return vec.mat_axis_angle(w / np.maximum(sin_vt, 1e-300)[..., None], theta), theta
 
@@ -154,6 +157,7 @@ def _iterate(
     return m_i, m_o, th_i, th_o
 
 
+@cache
 def _sets(c: Chain) -> tuple[Index, Index]:
     """The joints both parts move (inner) and those only the outer part moves."""
     return c.inner[1], np.setdiff1d(c.outer[1], c.inner[1])

@@ -9,6 +9,8 @@ through its control points, so sampling at ``u`` itself gives them back exactly.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -55,3 +57,23 @@ def knots(lengths_m: Array) -> Array:
     """``(..., K + 1)`` normalised arc parameters of a chain of ``K`` bones."""
     c = np.cumsum(lengths_m, axis=-1)
     return np.concatenate((np.zeros((*c.shape[:-1], 1)), c / c[..., -1:]), axis=-1)
+
+
+def resampling(u: Array, lengths_m: Array) -> Array:
+    """``weights(u, knots(lengths_m))``, remembered for the last few (clip, bodies)
+    pairs: the tick decodes the same clips onto the same characters frame after
+    frame, and building the weights costs more than applying them. Read-only."""
+    u = np.ascontiguousarray(u, dtype=np.float64)
+    lengths = np.ascontiguousarray(lengths_m, dtype=np.float64)
+    return _resampling(u.tobytes(), u.shape, lengths.tobytes(), lengths.shape)
+
+
+@lru_cache(maxsize=64)
+def _resampling(
+    u: bytes, u_shape: tuple[int, ...], lengths: bytes, l_shape: tuple[int, ...]
+) -> Array:
+    w = weights(
+        np.frombuffer(u).reshape(u_shape), knots(np.frombuffer(lengths).reshape(l_shape))
+    )
+    w.flags.writeable = False
+    return w
