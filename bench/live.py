@@ -72,6 +72,7 @@ def running(**overrides: Any) -> Iterator[Live]:
         "dtrack_port": free_udp_port(),
         "replay": False,
         "token": "test-token",
+        "record_dir": "",
     }
     values.update(overrides)
     cfg = config.load(None, values, environ={})
@@ -144,6 +145,8 @@ def subprocess_server(
         token,
         *(extra or ("--no-replay",)),
     ]
+    if "--record-dir" not in extra:
+        cmd += ["--record-dir", ""]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         _wait_healthy(proc, http, timeout_s)

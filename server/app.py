@@ -26,6 +26,7 @@ import numpy as np
 from clients.tracker_replay import sender, synthetic
 from protocol import frame as wire
 from protocol import messages
+from server import record
 from server.behaviour.clips import ClipLibrary
 from server.behaviour.strike import Planner
 from server.behaviour.world import Answer, World
@@ -72,6 +73,9 @@ class Server:
         self.ticks = 0
         self._tasks: list[asyncio.Task[Any]] = []
         self._edges: list[Any] = []
+        self.log = (
+            record.SessionLog(record.new_path(cfg.record_dir), cfg) if cfg.record_dir else None
+        )
         self.osc_port: int | None = None
         self.dtrack_port: int | None = None
 
@@ -104,6 +108,8 @@ class Server:
         return self._apply(_Request(kind, value, fighter_id, source), self.now_s())
 
     def _apply(self, req: _Request, now_s: float) -> Answer:
+        if self.log is not None:
+            self.log.request(req.kind, req.value, req.fighter_id, now_s)
         if req.kind == "order":
             return self.world.order(req.value, now_s, req.fighter_id)
         return self.world.set_character(req.value, now_s, req.fighter_id)
@@ -111,16 +117,25 @@ class Server:
     # -- tick --------------------------------------------------------------------
 
     def _drain(self, now_s: float) -> None:
+        log = self.log
         while self._samples:
-            self.world.offer_sample(self._samples.popleft())
+            sample = self._samples.popleft()
+            if log is not None:
+                log.head(sample)
+            self.world.offer_sample(sample)
         while self._markers:
-            self.world.offer_markers(self._markers.popleft())
+            markers = self._markers.popleft()
+            if log is not None:
+                log.markers(markers)
+            self.world.offer_markers(markers)
         while self._requests:
             self._apply(self._requests.popleft(), now_s)
 
     def step(self, now_s: float) -> None:
         """One tick: inputs in, world forward, frame and messages out."""
         self._drain(now_s)
+        if self.log is not None:
+            self.log.tick(now_s)
         out = self.world.tick(now_s)
         for fid in out.skeleton_changed:
             self.stream.publish_text(messages.skeleton_json(self.fighter_message(fid)))
@@ -128,8 +143,12 @@ class Server:
             text = messages.event_json(event)
             self.stream.publish_text(text)
             self.supervisors.publish_text(text)
+            if self.log is not None:
+                self.log.event(event)
         self.stream.publish_frame(wire.encode_frame(out.frame))
         self.ticks += 1
+        if self.log is not None:
+            self.log.maybe_flush()
 
     async def _tick_loop(self) -> None:
         period = 1.0 / self.cfg.rate_hz
@@ -241,6 +260,8 @@ class Server:
             await edge.stop()
         self._edges.clear()
         self.executor.shutdown(wait=False, cancel_futures=True)
+        if self.log is not None:
+            self.log.close()
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import json
 import logging
 
 from server import app, config
@@ -35,6 +36,7 @@ def _configure(p: argparse.ArgumentParser) -> None:
         help="run the built-in simulated user (default: only with no tracker configured)",
     )
     p.add_argument("--no-replay", dest="replay", action="store_false")
+    p.add_argument("--record-dir", help="where session logs go ('' turns recording off)")
 
 
 def load_config(args: argparse.Namespace) -> config.Config:
@@ -47,6 +49,7 @@ def load_config(args: argparse.Namespace) -> config.Config:
         "token": args.token,
         "replay": args.replay,
         "vrpn": tuple(args.vrpn) if args.vrpn else None,
+        "record_dir": args.record_dir,
     }
     return config.load(args.config, overrides)
 
@@ -60,6 +63,8 @@ def _announce(cfg: config.Config, running: app.Running) -> None:
         print(f"  OSC in:     udp {cfg.host}:{running.server.osc_port}", flush=True)
     if running.server.dtrack_port:
         print(f"  DTrack in:  udp {cfg.host}:{running.server.dtrack_port}", flush=True)
+    if running.server.log is not None:
+        print(f"  recording:  {running.server.log.path}", flush=True)
     if cfg.replay_enabled:
         print("  simulated user: on (--no-replay to turn it off)", flush=True)
 
@@ -92,8 +97,37 @@ def _run_latency(args: argparse.Namespace) -> int:
     return latency.main(args.json, args.seconds, args.clients)
 
 
+def _configure_replay(p: argparse.ArgumentParser) -> None:
+    p.add_argument("log", help="a session log (JSON lines) written by sparring serve")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+
+def _run_replay(args: argparse.Namespace) -> int:
+    from server.replay_session import replay
+
+    library = builtin_library()
+    planner = builtin_planner(
+        {c.name: c.support_joint for c in library.clips.values() if c.support_joint}
+    )
+    outcome = replay(args.log, library, characters.library(), planner)
+    if args.json:
+        print(json.dumps(outcome.to_dict(), indent=2))
+    else:
+        for a, b in zip(outcome.logged, outcome.replayed, strict=False):
+            print(f"{a.t_s:9.3f} s {a.order}: {a.clip} error {a.error_m}", end="")
+            print(f" -> replayed {b.clip} error {b.error_m}")
+        print("same strikes" if outcome.same else "DIFFERENT strikes")
+    return 0 if outcome.same else 1
+
+
 COMMANDS = [
     Command(("serve",), "run the real-time server", _configure, _run),
+    Command(
+        ("replay-session",),
+        "re-run a recorded session, check its strikes",
+        _configure_replay,
+        _run_replay,
+    ),
     Command(
         ("bench", "latency"),
         "measure the live server's latencies",

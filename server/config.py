@@ -80,7 +80,7 @@ class Config:
     osc_order_sources: tuple[str, ...] = ("127.0.0.0/8", "::1/128")
     max_body_bytes: int = 16384
     ws_rate_hz: float = 50.0  # WebSocket messages a client may send a second (bursts of 2x)
-    record_dir: str | None = None
+    record_dir: str | None = "~/.local/state/sparring/sessions"  # session logs; "" or None: off
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     search: SearchConfig = field(default_factory=SearchConfig)
     fighters: tuple[FighterConfig, ...] = (FighterConfig(),)

@@ -83,6 +83,8 @@ class World:
         self.characters = characters
         self.submit = submit
         self.planner = planner
+        # Replays of a recorded session start strikes and swaps at the recorded ticks only.
+        self.gate: Callable[[str, int, float], bool] = lambda _kind, _fid, _now: True
         self.tracker = HeadTracker(cfg.tracking)
         self.fighters = {
             f.id: Fighter(f.id, self._character(f.character), library, now_s, None)
@@ -222,6 +224,8 @@ class World:
             return  # a step finishes first: strikes start from planted feet
         if pending.future is None:
             self._submit_plan(pending, fighter, now_s)
+        if not self.gate("strike_started", fid, now_s):
+            return
         assert pending.future is not None and pending.planned_s is not None
         if not pending.future.done() and now_s - pending.planned_s < 1.5 / self.cfg.rate_hz:
             # A plan submitted since the last tick is usually a few ms away: worth a short wait.
@@ -265,11 +269,12 @@ class World:
 
     def _swap_ready_replan(self, fid: int, fighter: Fighter, now_s: float) -> None:
         job = self._replans.get(fid)
-        if job is None or not job.done():
+        if job is None or not job.done() or not self.gate("strike_readapted", fid, now_s):
             return
         del self._replans[fid]
         if job.exception() is None:
             fighter.swap_plan(job.result(), now_s)
+            self._events.append(Event("strike_readapted", now_s, fighter_id=fid))
 
     def _strike_event(self, fid: int, fighter: Fighter, what: str, now_s: float) -> None:
         order_id, target = self._striking.get(fid, (None, None))

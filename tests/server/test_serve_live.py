@@ -21,6 +21,7 @@ from protocol import frame as wire
 from protocol import messages
 
 AUTH = {"Authorization": "Bearer test-token"}
+HEAD = (0.0, 1.6, 1.2)
 
 
 async def _collect(
@@ -51,6 +52,29 @@ def _send_osc_head(live: Live, pos: tuple[float, float, float], n: int = 30) -> 
     for _ in range(n):
         client.send_message("/tracker/head/pose", [*pos, 0.0, 0.0, 0.0, 1.0])
         time.sleep(0.005)
+
+
+async def _hold_head_until_in_range(live: Live, pos: tuple[float, float, float]) -> None:
+    """Keep the head still and tracked until the fighter has walked into range, in guard."""
+    osc = SimpleUDPClient("127.0.0.1", live.osc_port)
+    async with httpx.AsyncClient() as http:
+        for _ in range(400):
+            osc.send_message("/tracker/head/pose", [*pos, 0.0, 0.0, 0.0, 1.0])
+            f = (await http.get(f"http://127.0.0.1:{live.http_port}/api/state")).json()["fighters"][
+                0
+            ]
+            if f["state"] == "guard" and f["distance_m"] is not None and f["distance_m"] < 1.0:
+                return
+            await asyncio.sleep(0.02)
+    raise AssertionError("the fighter never came into range")
+
+
+async def _keep_head(live: Live, pos: tuple[float, float, float], seconds: float) -> None:
+    osc = SimpleUDPClient("127.0.0.1", live.osc_port)
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        osc.send_message("/tracker/head/pose", [*pos, 0.0, 0.0, 0.0, 1.0])
+        await asyncio.sleep(0.02)
 
 
 def test_hello_then_frames_that_follow_the_head() -> None:
@@ -124,7 +148,8 @@ def test_an_order_strikes_and_a_second_one_is_refused_mid_strike() -> None:
         base = f"http://127.0.0.1:{live.http_port}"
 
         async def orders() -> None:
-            await asyncio.to_thread(_send_osc_head, live, (0.0, 1.6, 1.2))
+            await _hold_head_until_in_range(live, HEAD)
+            keep = asyncio.create_task(_keep_head(live, HEAD, 3.0))
             async with httpx.AsyncClient() as http:
                 assert (
                     await http.post(f"{base}/api/orders", json={"order": "punch-left"})
@@ -143,8 +168,9 @@ def test_an_order_strikes_and_a_second_one_is_refused_mid_strike() -> None:
                     f"{base}/api/orders", json={"order": "headbutt"}, headers=AUTH
                 )
                 assert bad.status_code == 422
+            await keep
 
-        texts, frames = asyncio.run(_collect(live.http_port, 3.0, orders))
+        texts, frames = asyncio.run(_collect(live.http_port, 10.0, orders))
     events = [t for t in texts if isinstance(t, messages.Event)]
     kinds = [e.kind for e in events]
     assert "strike_started" in kinds and "contact" in kinds and "order_refused" in kinds
@@ -154,7 +180,10 @@ def test_an_order_strikes_and_a_second_one_is_refused_mid_strike() -> None:
     assert started.extra["order_id"] == contact.extra["order_id"]
     assert started.extra["clip"].startswith("punch-") and started.extra["clip"].endswith("-left")
     assert contact.error_m is not None and np.isfinite(contact.error_m)
-    assert isinstance(contact.extra["hit"], bool)
+    # The head held still in range: the fist lands on it, within a centimetre.
+    assert started.extra["reachable"] and contact.error_m < 0.01, contact
+    assert contact.extra["hit"] is True
+    assert started.extra["latency_ms"] < 100.0
     states = {f.fighters[0].state for f in frames}
     assert wire.FighterState.STRIKING in states
 
@@ -164,18 +193,24 @@ def test_character_switch_mid_strike_keeps_the_stream_continuous() -> None:
         base = f"http://127.0.0.1:{live.http_port}"
 
         async def strike_then_switch() -> None:
-            await asyncio.to_thread(_send_osc_head, live, (0.0, 1.6, 1.2))
+            await _hold_head_until_in_range(live, HEAD)
             async with httpx.AsyncClient() as http:
                 await http.post(f"{base}/api/orders", json={"order": "kick-right"}, headers=AUTH)
                 await asyncio.sleep(0.3)
                 r = await http.post(f"{base}/api/character", json={"name": "kid"}, headers=AUTH)
                 assert r.status_code == 202
 
-        texts, frames = asyncio.run(_collect(live.http_port, 2.5, strike_then_switch))
+        texts, frames = asyncio.run(_collect(live.http_port, 9.0, strike_then_switch))
     changes = [t for t in texts if isinstance(t, messages.SkeletonChange)]
     assert changes and changes[0].fighter.character == "kid" and changes[0].fighter.generation == 1
     gens = [f.fighters[0].generation for f in frames]
     assert gens[0] == 0 and gens[-1] == 1 and gens == sorted(gens)
+    # From the strike on (the fighter is placed 2 m from the user once, when first tracked).
+    first = next(
+        i for i, f in enumerate(frames) if f.fighters[0].state == wire.FighterState.STRIKING
+    )
+    frames = frames[first:]
+    assert {f.fighters[0].generation for f in frames} == {0, 1}  # the switch came mid-strike
     ids = np.array([f.frame_id for f in frames])
     assert np.all(np.diff(ids) >= 1)
     roots = np.array([f.fighters[0].root_position_m for f in frames])

@@ -1,0 +1,128 @@
+"""``sparring replay-session LOG``: re-run a recorded session and check its strikes.
+
+A fresh world gets the logged inputs (head samples, markers, orders, character
+changes) at their logged server times and ticks at the logged tick times. Strike
+planning runs synchronously here, and strikes (and mid-strike re-adaptations) start
+only at the ticks where the live run started them, so thread timing cannot make the
+replay differ. The strikes that come out (clip, order, contact error) are compared
+with the logged ones.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from server import config, record
+from server.behaviour.clips import ClipLibrary
+from server.behaviour.strike import Planner, StrikePlan
+from server.behaviour.world import World
+from server.input.samples import MarkersSample, PoseSample
+from server.motion.characters import Character
+
+TOLERANCE_M = 1e-6
+
+
+@dataclass
+class Strike:
+    order: str | None
+    clip: str | None
+    error_m: float | None
+    t_s: float
+
+
+@dataclass
+class Outcome:
+    logged: list[Strike] = field(default_factory=list)
+    replayed: list[Strike] = field(default_factory=list)
+
+    @property
+    def same(self) -> bool:
+        if len(self.logged) != len(self.replayed):
+            return False
+        return all(
+            a.order == b.order and a.clip == b.clip and _close(a.error_m, b.error_m)
+            for a, b in zip(self.logged, self.replayed, strict=True)
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        def rows(strikes: list[Strike]) -> list[dict[str, Any]]:
+            return [s.__dict__ for s in strikes]
+
+        return {"same": self.same, "logged": rows(self.logged), "replayed": rows(self.replayed)}
+
+
+def _close(a: float | None, b: float | None) -> bool:
+    return (
+        (a is None and b is None) or (a is not None and b is not None and abs(a - b) <= TOLERANCE_M)
+    )
+
+
+def _done(fn: Callable[[], StrikePlan]) -> Future[StrikePlan]:
+    fut: Future[StrikePlan] = Future()
+    try:
+        fut.set_result(fn())
+    except Exception as exc:  # the live run saw the same failure
+        fut.set_exception(exc)
+    return fut
+
+
+def _gate(records: list[dict[str, Any]]) -> Callable[[str, int, float], bool]:
+    starts = {
+        (r["kind"], r["fighter"], r["t"])
+        for r in records
+        if r["k"] == "event" and r["kind"] in ("strike_started", "strike_readapted")
+    }
+    return lambda kind, fid, now: (kind, fid, now) in starts
+
+
+def _feed(world: World, rec: dict[str, Any], out: Outcome) -> None:
+    k, t = rec["k"], rec["t"]
+    if k == "head":
+        world.offer_sample(
+            PoseSample(
+                rec["body"], t, np.array(rec["pos"]), np.array(rec["quat"]), rec["src"], rec["tt"]
+            )
+        )
+    elif k == "markers":
+        world.offer_markers(
+            MarkersSample(
+                t,
+                np.array(rec["pos"]).reshape(-1, 3),
+                np.array(rec["ids"]),
+                np.array(rec["q"]),
+                rec["src"],
+                rec["tt"],
+            )
+        )
+    elif k == "order":
+        world.order(rec["value"], t, rec["fighter"])
+    elif k == "character":
+        world.set_character(rec["value"], t, rec["fighter"])
+    elif k == "tick":
+        for e in world.tick(t).events:
+            if e.kind == "contact":
+                out.replayed.append(Strike(e.order, e.extra.get("clip"), e.error_m, e.t_s))
+    elif k == "event" and rec["kind"] == "contact":
+        out.logged.append(Strike(rec["order"], rec["extra"].get("clip"), rec["error_m"], t))
+
+
+def replay(
+    path: str | Path, library: ClipLibrary, characters: dict[str, Character], planner: Planner
+) -> Outcome:
+    """Re-run the session in ``path``; the strikes logged and the strikes recomputed."""
+    records = list(record.read(path))
+    if not records:
+        raise record.ParseError(f"{path}: empty log")
+    cfg = config.load(None, {**records[0]["config"], "record_dir": None}, environ={})
+    world = World(cfg, library, characters, planner, _done, 0.0)
+    world.gate = _gate(records)
+    out = Outcome()
+    for rec in records[1:]:
+        _feed(world, rec, out)
+    return out
