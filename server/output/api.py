@@ -63,6 +63,7 @@ class Detail(BaseModel):
 
 _SUPERVISED: dict[int | str, dict[str, Any]] = {
     202: {"model": AnswerBody, "description": "accepted"},
+    400: {"model": Detail, "description": "a body that is not UTF-8 JSON"},
     401: {"model": Detail, "description": "no or wrong supervisor token"},
     409: {"model": AnswerBody, "description": "refused, with the reason"},
     413: {"model": Detail, "description": "body larger than max_body_bytes"},
