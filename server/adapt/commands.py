@@ -39,9 +39,7 @@ def strike_report(args: argparse.Namespace) -> dict[str, object]:
     clip = offline.load_clip(res.clip, args.motions)
     shift = np.asarray(res.align_translation_m)
     clip = clip.moved(res.align_yaw_rad, shift)
-    t2 = time.perf_counter()
     out = offline.run(clip, res.start_frame, res.contact_frame, args.order, args.target, char)
-    t3 = time.perf_counter()
     bvh_write.write(args.out, out.motion)
     joint = char.strike_joint(args.order)
     m = out.motion
@@ -55,7 +53,8 @@ def strike_report(args: argparse.Namespace) -> dict[str, object]:
         "target_m": [float(v) for v in args.target],
         "error_m": round(float(np.linalg.norm(hit - args.target)), 6),
         "reachable": bool(out.strike.reachable), "search_ms": round((t1 - t0) * 1e3, 3),
-        "adapt_us_per_frame": round((t3 - t2) * 1e6 / max(out.strike.lrot.shape[0], 1), 1),
+        # adaptation alone (scale, feet, constraint solve), not loading, guard or blending
+        "adapt_us_per_frame": round(out.adapt_s * 1e6 / max(out.strike.lrot.shape[0], 1), 1),
     }
 
 

@@ -10,6 +10,7 @@ and after by inertialisation.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,12 +32,14 @@ TAIL_FRAMES = 15
 
 @dataclass(frozen=True, eq=False)
 class Clip:
-    """A source clip on the humanoid topology: poses, contacts, its body."""
+    """A source clip on the humanoid topology: poses, contacts, its body, and its
+    annotated support foot (0 left, 1 right) if its annotation names one."""
 
     gpos_m: Array
     grot: Array
     body: bd.Body
     frame_time_s: float
+    support: int | None = None
 
     def planted(self) -> NDArray[np.bool_]:
         return feet.detect(feet.toe_bases(self.gpos_m), self.frame_time_s)
@@ -45,7 +48,7 @@ class Clip:
         """The clip turned by ``yaw_rad`` about +Y, then shifted (the search's alignment)."""
         q = quat.yaw_rotation(np.float64(yaw_rad))
         g = quat.apply(q, self.gpos_m) + np.asarray(shift_m) * np.array([1.0, 0, 1])
-        return Clip(g, quat.mul(q, self.grot), self.body, self.frame_time_s)
+        return Clip(g, quat.mul(q, self.grot), self.body, self.frame_time_s, self.support)
 
 
 def clip_of(motion: Motion) -> Clip:
@@ -58,11 +61,14 @@ def clip_of(motion: Motion) -> Clip:
 
 
 def load_clip(name: str, folder: str | None) -> Clip:
-    """Clip ``name`` from the built-in library, or ``folder/name.bvh`` (any unit)."""
+    """Clip ``name`` from the built-in library (with its annotated support foot), or
+    ``folder/name.bvh`` (any unit)."""
     if folder is None:
         from server.library import catalog
 
-        return clip_of(catalog.load_motion(name))
+        c = clip_of(catalog.load_motion(name))
+        side = pipeline.side_of(catalog.clip_info(name).support_joint)
+        return Clip(c.gpos_m, c.grot, c.body, c.frame_time_s, side)
     path = Path(folder) / f"{name}.bvh"
     return clip_of(bvh.read(path, scale=units.guess_scale_file(path)))
 
@@ -81,11 +87,16 @@ def guard_on(character: Character, n_frames: int) -> tuple[Array, Array, Array]:
 
 @dataclass(frozen=True, eq=False)
 class Result:
+    """The whole motion (guard, strike, guard) on the character, the adapted strike,
+    its contact frame in ``motion``, the support foot, the clip frame it started
+    from, and the wall time of the adaptation alone (``pipeline.adapt``), seconds."""
+
     motion: Motion
     strike: pipeline.Strike
     contact_frame: int
     support: int
     start_frame: int
+    adapt_s: float = 0.0
 
 
 def run(
@@ -94,14 +105,16 @@ def run(
     """Guard, the clip from ``start`` adapted to hit ``target_m`` at ``contact``, guard."""
     lead_rot, lead_root, start_feet = guard_on(character, LEAD_FRAMES)
     planted = clip.planted()
-    support = pipeline.support_side(order, planted, start, contact)
+    support = pipeline.support_side(order, planted, start, contact, clip.support)
     _, begin = blend.sync(np.ones((LEAD_FRAMES, 2), bool), 0, planted, support, start)
     begin = start if begin < 0 or begin >= contact else begin
     rep = rp.encode(clip.gpos_m[begin:], clip.grot[begin:], clip.body)
     body = bd.body_of(character.skeleton)
+    t0 = time.perf_counter()  # the offline driver times the adaptation for its report
     s = pipeline.adapt(
         rep, planted[begin:], body, order, target_m, contact - begin, start_feet, support
     )
+    adapt_s = time.perf_counter() - t0
     dt = clip.frame_time_s
     blend_s = min(blend.BLEND_S, 0.8 * (contact - begin) * dt)
     lrot, root = blend.inertialize(
@@ -113,4 +126,4 @@ def run(
     all_rot = np.concatenate((lead_rot, lrot, tail_rot))
     all_root = np.concatenate((lead_root, root, tail_root))
     motion = Motion.from_root(character.skeleton, all_root, all_rot, dt)
-    return Result(motion, s, LEAD_FRAMES + contact - begin, support, begin)
+    return Result(motion, s, LEAD_FRAMES + contact - begin, support, begin, adapt_s)

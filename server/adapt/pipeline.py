@@ -69,12 +69,35 @@ def plan_feet(
     return ft.plan(ft.toe_bases(free.gpos_m), planted, start_feet_m)
 
 
-def support_side(order: str, planted: NDArray[np.bool_], first: int, last: int) -> int:
-    """The support foot (0 left, 1 right): a kick's other foot; for a punch, the foot
-    planted longest during the strike."""
+def support_side(
+    order: str,
+    planted: NDArray[np.bool_],
+    first: int,
+    last: int,
+    annotated: int | None = None,
+) -> int:
+    """The support foot (0 left, 1 right): a kick's other foot; for a punch, the clip's
+    annotated support foot (``annotated``, see ``side_of``) when it has one, else the
+    foot planted longest during the strike (the first on a tie)."""
     if order.startswith("kick"):
         return 1 if order.endswith("left") else 0
+    if annotated is not None:
+        return int(annotated)
     return int(np.argmax(planted[first : last + 1].sum(axis=0)))
+
+
+_SIDES = {"Left": 0, "Right": 1}
+
+
+def side_of(joint: str | None) -> int | None:
+    """0 for a left foot joint (``LeftToeBase``, ``LeftFoot``...), 1 for a right one,
+    None for None (ValueError for a name with neither side)."""
+    if joint is None:
+        return None
+    for prefix, side in _SIDES.items():
+        if joint.startswith(prefix):
+            return side
+    raise ValueError(f"support joint {joint!r} is neither Left... nor Right...")
 
 
 def adapt(
