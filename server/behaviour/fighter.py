@@ -70,11 +70,14 @@ class Fighter:
         library: ClipLibrary,
         now_s: float,
         head_m: NDArray[np.float64] | None,
+        hold_s: float = 2.5,
     ) -> None:
+        """``hold_s``: how long after the last head sample the fighter reports holding."""
         self.id = fighter_id
         self.library = library
         self.character = character
         self.generation = 0
+        self.hold_s = hold_s
         self.root_m, self.yaw_rad = locomotion.start_pose(head_m)
         self.state = State.GUARD
         self._cache: dict[tuple[str, str], Motion] = {}
@@ -141,7 +144,7 @@ class Fighter:
     def _locomote(self, now_s: float, head: HeadState) -> None:
         if head.tracking != "ok" or head.pos_m is None:
             lost_for = now_s - head.last_s if head.last_s is not None else np.inf
-            self.state = State.HOLDING if lost_for < 2.0 + 0.5 else State.GUARD
+            self.state = State.HOLDING if lost_for < self.hold_s else State.GUARD
             return
         choice = locomotion.choose_step(
             self.root_m, self.yaw_rad, head.pos_m, self.character.height_m

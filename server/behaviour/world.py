@@ -86,8 +86,9 @@ class World:
         # Replays of a recorded session start strikes and swaps at the recorded ticks only.
         self.gate: Callable[[str, int, float], bool] = lambda _kind, _fid, _now: True
         self.tracker = HeadTracker(cfg.tracking)
+        hold_s = cfg.tracking.lost_after_s + cfg.tracking.guard_after_s
         self.fighters = {
-            f.id: Fighter(f.id, self._character(f.character), library, now_s, None)
+            f.id: Fighter(f.id, self._character(f.character), library, now_s, None, hold_s)
             for f in cfg.fighters
         }
         self.target_m: NDArray[np.float64] | None = None

@@ -1,0 +1,135 @@
+"""The world tick without sockets: several fighters, tracking loss, dodges, orders mid-step."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from concurrent.futures import Future
+
+import numpy as np
+import pytest
+
+from bench.live import library, planner
+from protocol import frame as wire
+from server import config
+from server.behaviour.fighter import State
+from server.behaviour.strike import StrikePlan
+from server.behaviour.world import World
+from server.input.samples import PoseSample
+from server.motion import characters
+
+DT = 1 / 60
+Q = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def _now(fn: Callable[[], StrikePlan]) -> Future[StrikePlan]:
+    fut: Future[StrikePlan] = Future()
+    fut.set_result(fn())
+    return fut
+
+
+def make_world(**overrides: object) -> World:
+    cfg = config.load(None, {"record_dir": "", **overrides}, environ={})
+    return World(cfg, library(), characters.library(), planner(), _now, 0.0)
+
+
+def run(
+    world: World,
+    head: Callable[[float], np.ndarray | None],
+    t0: float,
+    t1: float,
+    at: dict[int, Callable[[World, float], object]] | None = None,
+) -> list[wire.Frame | object]:
+    frames: list = []
+    events: list = []
+    for k in range(round(t0 / DT), round(t1 / DT)):
+        t = k * DT
+        pos = head(t)
+        if pos is not None:
+            world.offer_sample(PoseSample("head", t, pos, Q, "osc"))
+        if at and k in at:
+            events.append(("answer", at[k](world, t)))
+        out = world.tick(t)
+        frames.append(out.frame)
+        events.extend(out.events)
+    return frames + events
+
+
+def still(p: tuple[float, float, float]) -> Callable[[float], np.ndarray]:
+    return lambda _t: np.array(p)
+
+
+def settle(world: World, head: Callable[[float], np.ndarray | None], t_s: float = 6.0) -> None:
+    run(world, head, 0.0, t_s)
+    f = world.fighters[0]
+    assert f.state == State.GUARD, f.state
+
+
+def test_two_fighters_with_their_own_characters() -> None:
+    w = make_world(fighters=[{"id": 0, "character": "kid"}, {"id": 3, "character": "giant"}])
+    out = run(w, still((0.0, 1.6, 0.0)), 0.0, 1.0)
+    frame = [o for o in out if isinstance(o, wire.Frame)][-1]
+    assert [f.fighter_id for f in frame.fighters] == [0, 3]
+    a, b = (w.fighters[i].root_m for i in (0, 3))
+    assert np.linalg.norm(a - b) > 0.8  # side by side, not on top of each other
+    out = run(
+        w,
+        still((0.0, 1.6, 0.0)),
+        1.0,
+        4.0,
+        {int(1.2 / DT): lambda w, t: w.order("punch-left", t, 3)},
+    )
+    started = [e for e in out if getattr(e, "kind", None) == "strike_started"]
+    assert [e.fighter_id for e in started] == [3]
+
+
+def test_tracking_lost_holds_then_guards_and_refuses_orders() -> None:
+    w = make_world()
+    head = lambda t: np.array([0.0, 1.6, 0.0]) if t < 2.0 else None  # noqa: E731
+    out = run(w, head, 0.0, 2.0)
+    out = run(w, head, 2.0, 7.0, {int(3.0 / DT): lambda w, t: w.order("kick-left", t)})
+    kinds = [getattr(e, "kind", None) for e in out]
+    assert "tracking_lost" in kinds
+    answer = next(e[1] for e in out if isinstance(e, tuple))
+    assert not answer.accepted and "tracking lost" in answer.reason
+    states = [f.fighters[0].state for f in out if isinstance(f, wire.Frame)]
+    assert wire.FighterState.HOLDING in states and states[-1] == wire.FighterState.GUARD
+
+
+def test_a_dodged_strike_misses_the_head_but_hits_the_frozen_target() -> None:
+    w = make_world()
+    settle(w, still((0.0, 1.6, 0.0)))
+    t_order = 6.0
+    head = lambda t: np.array([0.0, 1.6, 0.0]) if t < t_order + 0.1 else np.array([0.45, 1.3, 0.0])  # noqa: E731
+    out = run(
+        w, head, t_order, t_order + 2.5, {int(t_order / DT): lambda w, t: w.order("punch-right", t)}
+    )
+    contact = next(e for e in out if getattr(e, "kind", None) == "contact")
+    assert contact.error_m < 0.01  # the fist reached the frozen target
+    assert contact.extra["hit"] is False and contact.extra["head_error_m"] > 0.3  # the user dodged
+
+
+@pytest.mark.parametrize("order", ["kick-left", "kick-right", "punch-left", "punch-right"])
+def test_every_order_hits_a_still_head_in_range(order: str) -> None:
+    w = make_world()
+    settle(w, still((0.1, 1.55, 0.2)))
+    out = run(w, still((0.1, 1.55, 0.2)), 6.0, 8.5, {int(6.0 / DT): lambda w, t: w.order(order, t)})
+    started = next(e for e in out if getattr(e, "kind", None) == "strike_started")
+    contact = next(e for e in out if getattr(e, "kind", None) == "contact")
+    assert started.extra["latency_ms"] <= 1000 * DT + 1e-6  # the next tick
+    assert contact.error_m < 0.01, (order, started.extra["clip"], contact.error_m)
+    assert any(getattr(e, "kind", None) == "strike_ended" for e in out)
+
+
+def test_an_order_during_a_step_starts_after_it_from_planted_feet() -> None:
+    w = make_world()
+    run(w, still((0.0, 1.6, 0.0)), 0.0, 0.5)
+    assert w.fighters[0].state == State.MOVING  # walking in from 2 m
+    out = run(
+        w, still((0.0, 1.6, 0.0)), 0.5, 3.0, {int(0.5 / DT): lambda w, t: w.order("punch-left", t)}
+    )
+    states = [f.fighters[0].state for f in out if isinstance(f, wire.Frame)]
+    first_strike = states.index(wire.FighterState.STRIKING)
+    striking = (wire.FighterState.STRIKING, wire.FighterState.RETRACTING)
+    end = first_strike + next(i for i, s in enumerate(states[first_strike:]) if s not in striking)
+    assert set(states[first_strike:end]) == set(striking)  # no step inside the strike
+    assert states[first_strike - 1] in (wire.FighterState.MOVING, wire.FighterState.GUARD)
