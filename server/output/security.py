@@ -12,7 +12,6 @@
 
 from __future__ import annotations
 
-import ipaddress
 import logging
 import secrets
 from collections.abc import Callable
@@ -53,16 +52,6 @@ def bearer_ok(expected: str, authorization: str | None) -> bool:
         return False
     scheme, _, credential = authorization.partition(" ")
     return scheme.lower() == "bearer" and token_matches(expected, credential.strip())
-
-
-def exposed(host: str) -> bool:
-    """True if binding ``host`` may be reachable from other machines (not loopback)."""
-    if host == "localhost":
-        return False
-    try:
-        return not ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return True  # a name that may resolve anywhere
 
 
 def _header(scope: Scope, name: bytes) -> str | None:
