@@ -168,11 +168,15 @@ _SWING = np.concatenate((bd.LIMB_ROOT, bd.LIMB_MID))
 _SWING_CHILD = np.concatenate((bd.LIMB_MID, bd.LIMB_END))
 
 
-def swing_limbs(gpos: Array, rot: Array, limbs: Index | slice = slice(None)) -> None:
-    """Upper arms, forearms, thighs and shins (of ``limbs``, default all) turned onto
-    their new directions; the segments are independent, so one swing turns them all."""
-    j = _SWING.reshape(2, 4)[:, limbs].ravel()
-    child = _SWING_CHILD.reshape(2, 4)[:, limbs].ravel()
+#: The two segments of each limb alone (root, middle) and their children.
+_SWING_ONE = [(_SWING[[k, k + 4]], _SWING_CHILD[[k, k + 4]]) for k in range(4)]
+
+
+def swing_limbs(gpos: Array, rot: Array, limb_index: int | None = None) -> None:
+    """Upper arms, forearms, thighs and shins (of limb ``limb_index``, default all)
+    turned onto their new directions; the segments are independent, so one swing
+    turns them all."""
+    j, child = (_SWING, _SWING_CHILD) if limb_index is None else _SWING_ONE[limb_index]
     cur = vec.apply(rot[..., j, :, :], bd.rest_dirs()[child])
     corr = vec.mat_between(cur, gpos[..., child, :] - gpos[..., j, :])
     rot[..., j, :, :] = corr @ rot[..., j, :, :]

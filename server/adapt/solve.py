@@ -44,8 +44,9 @@ MAX_ITERATIONS = 8
 #: The parts aim this far inside the limb's reach, so the limb then meets the
 #: target exactly despite rounding.
 MARGIN_M = 1e-4
-#: Stop once no pose gains this much in a sweep (an unreachable one sits at its limits).
-STALL_M = 1e-5
+#: Stop once no pose gains this much in a sweep (an unreachable one sits at its
+#: limits; a tighter stall only moves its residual by hundredths of a millimetre).
+STALL_M = 1e-4
 _ALL = np.arange(bd.J)
 
 
@@ -189,7 +190,7 @@ def _apply(p: Posed, body: Body, c: Chain, target: Array, m_i: Array | None, m_o
     swivel[..., k, :] = limb.carry_swivel(swivel[..., k, :], old_end - root, end - root)
     g[..., c.distal, :] += (end - old_end)[..., None, :]
     g[..., bd.LIMB_MID[k], :] = limb.middle(root, end, swivel[..., k, :], a_m, b_m)
-    swing_limbs(g, r, np.array([k]))
+    swing_limbs(g, r, k)
     return Posed(g, r, swivel)
 
 
