@@ -39,12 +39,12 @@ def test_a_swing_is_the_smallest_turn_into_reach(v: np.ndarray, t: np.ndarray,
     ang = np.arccos(np.clip(np.dot(vec.unit(v), vec.unit(t)), -1.0, 1.0))
     before = float(np.linalg.norm(v - t))
     if before <= radius:
-        assert theta == 0.0  # already within reach: nothing turns
+        assert theta < 1e-12  # already within reach: nothing turns (rounding at the rim)
     elif np.linalg.norm(v) < 1e-6 or ang < 1e-6:
         assert gap == before
     else:
         # within reach if any turn can get there, else as close as turning gets
-        best = abs(np.linalg.norm(v) - np.linalg.norm(t))
+        best = abs(float(np.linalg.norm(v)) - float(np.linalg.norm(t)))
         assert gap <= max(radius, best) + 1e-9
         # and no smaller turn would do: a little less leaves it out of reach
         less, _ = solve._swing(v, t, np.asarray(radius), 0.999 * float(theta),
