@@ -120,6 +120,28 @@ def _run_replay(args: argparse.Namespace) -> int:
     return 0 if outcome.same else 1
 
 
+def _configure_soak(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--seconds", type=float, default=60.0, help="loaded time (default 60)")
+    p.add_argument("--viewers", type=int, default=20, help="stream viewers (default 20)")
+    p.add_argument("--slow", type=int, default=3, help="of which slow readers (default 3)")
+    p.add_argument("--flood-pps", type=float, default=5000.0, help="OSC datagrams/s (5000)")
+    p.add_argument("--order-period-s", type=float, default=0.2, help="0: no orders (0.2)")
+
+
+def _run_soak(args: argparse.Namespace) -> int:
+    from bench import soak
+
+    load = soak.Load(
+        seconds=args.seconds,
+        viewers=args.viewers,
+        slow=args.slow,
+        flood_pps=args.flood_pps,
+        order_period_s=args.order_period_s,
+    )
+    return soak.main(args.json, load)
+
+
 COMMANDS = [
     Command(("serve",), "run the real-time server", _configure, _run),
     Command(
@@ -133,5 +155,11 @@ COMMANDS = [
         "measure the live server's latencies",
         _configure_latency,
         _run_latency,
+    ),
+    Command(
+        ("bench", "soak"),
+        "a loaded server on loopback: tick, memory, slow viewers, OSC flood, orders",
+        _configure_soak,
+        _run_soak,
     ),
 ]
