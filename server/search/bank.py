@@ -47,10 +47,20 @@ class CloudBank:
     def n_clouds(self) -> int:
         return int(self.centroid.shape[0])
 
-    def align(self, query: NDArray[np.floating], rows: NDArray[np.intp] | None = None) -> Alignment:
-        """Align every stored cloud (or ``rows`` of them) onto ``query`` ``(P, 3)``.
+    def align(
+        self, query: NDArray[np.floating], rows: NDArray[np.intp] | slice | None = None
+    ) -> Alignment:
+        return self.align_parts(query, rows)[0]
+
+    def align_parts(
+        self, query: NDArray[np.floating], rows: NDArray[np.intp] | slice | None = None
+    ) -> tuple[Alignment, F64, float]:
+        """Align every stored cloud (or ``rows`` of them: indices, or a slice, which
+        reads the contiguous clouds without copying them) onto ``query`` ``(P, 3)``.
 
         The cost is the weighted mean squared distance (weights sum to 1).
+        ``align_parts`` also gives ``|A + iB|`` per cloud ``(n,)`` and the query's
+        horizontal spread ``sum w |u|^2``: the cluster walk bounds the turn with them.
         """
         q = np.asarray(query, dtype=np.float64)
         w = self.weights
@@ -69,17 +79,20 @@ class CloudBank:
         abc = (sel @ m).astype(np.float64)
         spread = self.spread if rows is None else self.spread[rows]
         pbar = self.centroid if rows is None else self.centroid[rows]
-        return _finish(abc, spread + float(w @ (ux**2 + uz**2 + y**2)), qbar, pbar)
+        horizontal = float(w @ (ux**2 + uz**2))
+        al, h = _finish(abc, spread + horizontal + float(w @ y**2), qbar, pbar)
+        return al, h, horizontal
 
 
-def _finish(abc: F64, spreads: F64, qbar: F64, pbar: F64) -> Alignment:
+def _finish(abc: F64, spreads: F64, qbar: F64, pbar: F64) -> tuple[Alignment, F64]:
     a, b, cross_y = abc[:, 0], abc[:, 1], abc[:, 2]
     theta = np.arctan2(b, a)
     c, s = np.cos(theta), np.sin(theta)
     x0 = qbar[0] - (pbar[:, 0] * c + pbar[:, 1] * s)
     z0 = qbar[1] - (-pbar[:, 0] * s + pbar[:, 1] * c)
-    cost = np.maximum(spreads - 2.0 * cross_y - 2.0 * np.hypot(a, b), 0.0)
-    return Alignment(theta, x0, z0, cost)
+    h = np.hypot(a, b)
+    cost = np.maximum(spreads - 2.0 * cross_y - 2.0 * h, 0.0)
+    return Alignment(theta, x0, z0, cost), h
 
 
 def normalised_weights(weights: NDArray[np.floating]) -> F64:

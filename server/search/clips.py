@@ -50,8 +50,10 @@ class ClipFeatures:
         name, kind, side: identity and annotation (``kind``: kick, punch, guard, step...).
         strike_joint: the annotated striking joint ("" for non-strikes).
         contact_frame: the annotated moment of impact (-1 for non-strikes).
-        poses: ``(F, P, 3)`` posture clouds, each in its own root frame, over the actor height.
-        roots: ``(F, 3)`` root frame of each pose: yaw_rad, x_m, z_m.
+        poses: ``(F, P, 3)`` posture clouds (``features``: canonical body, unit height),
+            each in its own root frame.
+        roots: ``(F, 3)`` root frame of each pose: yaw_rad (the clip's facing, the same
+            for every frame), x_m, z_m (the floor under the pelvis), capture coordinates.
         strike_m: ``(F, 3)`` strike point in the capture's coordinates, metres.
     """
 
@@ -111,18 +113,26 @@ def from_motion(
     strike_joint: str,
     contact_frame: int,
     actor_height_m: float,
+    facing_rad: float | None = None,
 ) -> ClipFeatures:
-    """Search features of a motion on the actor's skeleton (any joint-map convention)."""
+    """Search features of a motion (any joint-map convention, capture coordinates).
+
+    ``facing_rad``: the clip's facing yaw (built-in clips: 0, the authored +Z); None
+    estimates it (``features.estimate_facing``). ``actor_height_m`` is only checked:
+    the postures are drawn on the canonical body (``features``), the strike path stays
+    in the capture's metres.
+    """
+    if not actor_height_m > 0:
+        raise ValueError(f"{name}: actor height must be positive, got {actor_height_m}")
     skel = motion.skeleton
     roles = features.role_joints(skel)
     gpos = kinematics.positions(motion)
-    roots = features.root_frames(gpos, skel, roles)
-    poses = features.normalised_posture(
-        gpos[:, features.role_indices(skel, roles)], roots, actor_height_m
-    )
     is_strike = order_code(kind, side) >= 0
-    strike = gpos[:, skel.index(strike_joint)] if is_strike else np.zeros((motion.n_frames, 3))
-    return ClipFeatures(
-        name, kind, side, strike_joint if is_strike else "", contact_frame if is_strike else -1,
-        poses, roots, strike,
-    )  # fmt: skip
+    joint, contact = (strike_joint, contact_frame) if is_strike else ("", -1)
+    if facing_rad is None:
+        start = max(0, contact - MAX_LEAD_FRAMES)
+        facing_rad = features.estimate_facing(gpos, skel, roles, joint, start, contact)
+    roots = features.root_frames(gpos[:, skel.index(roles["hips"])], facing_rad)
+    poses = features.clip_postures(features.humanoid_cloud(motion), facing_rad)
+    strike = gpos[:, skel.index(joint)] if is_strike else np.zeros((motion.n_frames, 3))
+    return ClipFeatures(name, kind, side, joint, contact, poses, roots, strike)

@@ -13,12 +13,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from server.search import bank
 from server.search.clips import ORDERS
+
+if TYPE_CHECKING:
+    from server.search.index import SearchIndex
 
 I64 = NDArray[np.int64]
 I32 = NDArray[np.int32]
@@ -112,6 +116,13 @@ class Database:
     @cached_property
     def centroid_bank(self) -> bank.CloudBank:
         return bank.prepare(self.centroids, self.weights)
+
+    @cached_property
+    def index(self) -> SearchIndex:
+        """The query layout (``server.search.index``), built on first use."""
+        from server.search.index import build_index
+
+        return build_index(self)
 
     @cached_property
     def pose_order(self) -> I64:

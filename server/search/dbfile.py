@@ -1,7 +1,7 @@
 """The database file: a numpy ``.npz`` of plain arrays plus a JSON header, no pickle.
 
 Layout: every array field of ``Database`` under its own name, and ``header``, a
-uint8 array holding UTF-8 JSON ``{"format": "sparring-search-db", "version": 1,
+uint8 array holding UTF-8 JSON ``{"format": "sparring-search-db", "version": 2,
 "actor_height_m", "clips": [...]}``. Loading uses ``allow_pickle=False``, so a file
 cannot run code; any damage (not a zip, truncated, missing or misshapen array,
 other format or version) is one ``DatabaseError`` naming the file.
@@ -20,7 +20,9 @@ import numpy as np
 from server.search.database import ClipInfo, Database
 
 FORMAT = "sparring-search-db"
-VERSION = 1
+#: 2: postures from the adaptation's representation, root frames facing where the
+#: fighter faces (version 1 files hold pelvis-heading position clouds: rebuild them).
+VERSION = 2
 _ARRAYS = tuple(f.name for f in fields(Database) if f.name not in ("actor_height_m", "clips"))
 
 

@@ -1,9 +1,17 @@
 """The search (paper 3.2.3, figure 5) and its exhaustive reference.
 
-Clustered: nearest centroids (Kovar distance to q_r) -> their leaves of the ordered
-strike -> the leaves' ``similar`` links -> drop poses whose strike box lacks c_r ->
-minimise eq. 6, ``d = w_q d_q + w_c d_c``. Exhaustive: the same cost and the same
-eligibility (order filter, box rule) over every pose of every clip.
+Clustered, figure 5 with a bound: the centroids ranked by Kovar distance to q_r ->
+their leaves of the ordered strike (one (order, cluster) group at a time) -> drop
+poses whose strike box lacks c_r -> minimise eq. 6, ``d = w_q d_q + w_c d_c``, then
+follow the best pose's ``similar`` links. The paper stops after the nearest cluster;
+that misses optima whose target distance outweighs a farther posture. Here each group
+carries an exact lower bound of its cost, ``w_q * max(0, D(q_r, centroid) - radius)``
+(``index``: Kovar's distance is a metric), groups whose union box lacks c_r are
+dropped whole, and the walk goes nearest bound first until the next bound reaches the
+best cost found: the answer is then exact. A budget (``SearchConfig.max_poses``) stops
+it earlier, after which the answer may be near-optimal only (the benchmark measures
+how near). Exhaustive: the same cost and the same eligibility (order filter, box
+rule) over every pose of every clip, no clusters, no links.
 
 Costs are metres at the actor's scale: ``d_q`` is the weighted RMS distance between
 the aligned posture clouds, ``d_c`` the least distance from the aligned strike path
@@ -11,8 +19,13 @@ the aligned posture clouds, ``d_c`` the least distance from the aligned strike p
 shift that matches the start pose to the current posture, so d_c is where the
 strike would really pass once played from there.
 
-Both walk their candidates best posture first and stop when ``w_q d_q`` alone exceeds
-the best total: exact, since ``d_c >= 0``.
+Both evaluate their candidates best posture first and stop when ``w_q d_q`` alone
+exceeds the best total: exact, since ``d_c >= 0``.
+
+Frames: the target and the posture are in the fighter's root frame (``features``:
+origin on the floor under the pelvis, +Z where the fighter faces); each pose's box
+is in its own root frame, whose +Z is its clip's facing. So "straight ahead" is the
+same direction for the query, the box rule and every clip.
 """
 
 from __future__ import annotations
@@ -54,43 +67,51 @@ def _in_box(box: NDArray[np.float32], c: F64, margin_m: float) -> NDArray[np.boo
 
 
 def eligible(db: Database, rows: I64, c_r: F64, margin_m: float = 0.0) -> NDArray[np.bool_]:
-    """Box rule per pose: its clip's box and its own remaining-path box hold c_r."""
+    """Box rule per pose (database pose indices): its clip's box and its own
+    remaining-path box hold c_r. The clip's box is the union of its poses' boxes, so the
+    search tests the pose box alone (``SearchIndex.box``): the same rule."""
     clip_ok = _in_box(db.clip_box_m[db.pose_clip[rows]], c_r, margin_m)
     return clip_ok & _in_box(db.pose_box_m[rows], c_r, margin_m)
-
-
-def _eligible_anywhere(db: Database, order: int, c_r: F64, margin_m: float) -> I64:
-    clips = db.order_clips[order]
-    clips = clips[_in_box(db.clip_box_m[clips], c_r, margin_m)]
-    first = np.searchsorted(db.pose_clip, clips)
-    last = np.searchsorted(db.pose_clip, clips, side="right")
-    rows = np.concatenate(
-        [np.arange(a, b) for a, b in zip(first, last, strict=True)] or [np.zeros(0, np.int64)]
-    )
-    return rows[eligible(db, rows, c_r, margin_m)]
 
 
 def _take(a: Alignment, sel: I64) -> Alignment:
     return Alignment(a.yaw_rad[sel], a.x0[sel], a.z0[sel], a.cost[sel])
 
 
-def strike_distance(db: Database, rows: I64, c_r: F64, al: Alignment) -> tuple[F64, I64]:
-    """``(n,)`` least distance from each row's aligned hit path to c_r, and its frame."""
+def _box_distance(box: NDArray[np.float32], p: F64) -> F64:
+    """``(n,)`` distance from points ``(n, 3)`` to boxes ``(n, 2, 3)`` (0 inside)."""
+    gap = np.maximum(np.maximum(box[:, 0] - p, p - box[:, 1]), 0.0)
+    return np.sqrt(np.einsum("nk,nk->n", gap, gap))
+
+
+def _local_target(db: Database, c_r: F64, al: Alignment) -> F64:
+    """c_r in each aligned pose's root frame (the alignment maps that frame onto q_r's)."""
     h = db.actor_height_m
-    local = inverse_transform(c_r, al.yaw_rad, al.x0 * h, al.z0 * h)
-    root = db.pose_root[rows]
+    return inverse_transform(c_r, al.yaw_rad, al.x0 * h, al.z0 * h)
+
+
+def _path_distance(db: Database, clip: I64, offset: I64, root: F64, local: F64) -> tuple[F64, I64]:
+    """Least distance from each path (from ``offset`` on) to its ``local`` target."""
     target = transform(local, root[:, 0], root[:, 1], root[:, 2]).astype(np.float32)
-    clip = db.pose_clip[rows]
-    offset = (db.pose_frame[rows] - db.clip_first[clip]).astype(np.int64)
     diff = db.hit_path_m[clip] - target[:, None, :]
     d2 = np.einsum("nlk,nlk->nl", diff, diff)
     d2[np.arange(d2.shape[1])[None, :] < offset[:, None]] = np.inf
     j = np.argmin(d2, axis=1)
-    return np.sqrt(d2[np.arange(len(rows)), j].astype(np.float64)), db.clip_first[clip] + j
+    return np.sqrt(d2[np.arange(len(clip)), j].astype(np.float64)), db.clip_first[clip] + j
+
+
+def strike_distance(db: Database, rows: I64, c_r: F64, al: Alignment) -> tuple[F64, I64]:
+    """``(n,)`` least distance from each pose's aligned hit path to c_r, and its frame
+    (``rows``: database pose indices; ``al``: their alignments onto q_r)."""
+    clip = db.pose_clip[rows].astype(np.int64)
+    offset = (db.pose_frame[rows] - db.clip_first[clip]).astype(np.int64)
+    return _path_distance(db, clip, offset, db.pose_root[rows], _local_target(db, c_r, al))
 
 
 @dataclass
 class _Best:
+    """The best candidate so far; ``row`` is a ``SearchIndex`` row (-1: none yet)."""
+
     cost: float = np.inf
     row: int = -1
     d_q: float = 0.0
@@ -101,34 +122,53 @@ class _Best:
     z0: float = 0.0
 
 
-def _evaluate(db: Database, q: F64, c_r: F64, rows: I64, cfg: SearchConfig, prune: bool) -> _Best:
-    al = db.pose_bank.align(q, rows)
+def _evaluate(
+    db: Database, q: F64, c_r: F64, rows: I64 | slice, cfg: SearchConfig, best: _Best,
+    prune: bool = True,
+) -> _Best:  # fmt: skip
+    """Improve ``best`` with the index ``rows`` (indices or a slice).
+
+    Each candidate's exact bound ``w_q d_q + w_c * (distance from c_r, in its root
+    frame, to its remaining-path box)`` orders the evaluation and ends it (``prune``):
+    the path itself is read only for candidates whose bound beats the best so far.
+    """
+    ix = db.index
+    al = ix.bank.align(q, rows)
+    absrows = np.arange(rows.start, rows.stop) if isinstance(rows, slice) else rows
     d_q = np.sqrt(al.cost) * db.actor_height_m
-    ranked = np.argsort(d_q, kind="stable") if prune else np.arange(len(rows))
-    best, start, size = _Best(), 0, 256
-    while start < len(rows):
+    local = _local_target(db, c_r, al)
+    ranked = np.arange(len(d_q))
+    if prune:
+        lb = cfg.w_q * d_q + cfg.w_c * _box_distance(ix.box[absrows], local)
+        ranked = ranked[lb < best.cost]
+        ranked = ranked[np.argsort(lb[ranked], kind="stable")]
+    start, size = 0, 128
+    while start < len(ranked):
         sel = ranked[start : start + size]
-        if prune and cfg.w_q * d_q[sel[0]] >= best.cost:
+        if prune and lb[sel[0]] >= best.cost:
             break
-        d_c, hit = strike_distance(db, rows[sel], c_r, _take(al, sel))
+        r = absrows[sel]
+        d_c, hit = _path_distance(db, ix.clip[r], ix.offset[r], ix.root[r], local[sel])
         cost = cfg.w_q * d_q[sel] + cfg.w_c * d_c
         i = int(np.argmin(cost))
         if cost[i] < best.cost:
             k = sel[i]
-            best = _Best(float(cost[i]), int(rows[k]), float(d_q[k]), float(d_c[i]), int(hit[i]),
-                         float(al.yaw_rad[k]), float(al.x0[k]), float(al.z0[k]))  # fmt: skip
+            best = _Best(float(cost[i]), int(absrows[k]), float(d_q[k]), float(d_c[i]),
+                         int(hit[i]), float(al.yaw_rad[k]), float(al.x0[k]),
+                         float(al.z0[k]))  # fmt: skip
         start, size = start + size, size * 4
     return best
 
 
 def _result(db: Database, b: _Best, c_r: F64, reachable: bool, n: int, pruned: int) -> SearchResult:
-    clip = int(db.pose_clip[b.row])
-    phi, ox, oz = db.pose_root[b.row]
+    pose = int(db.index.pose[b.row])
+    clip = int(db.pose_clip[pose])
+    phi, ox, oz = db.pose_root[pose]
     yaw = b.yaw - phi
     shift = transform(np.array([ox, 0.0, oz]), yaw, 0.0, 0.0)
     h = db.actor_height_m
     return SearchResult(
-        clip=db.clips[clip].name, clip_index=clip, start_frame=int(db.pose_frame[b.row]),
+        clip=db.clips[clip].name, clip_index=clip, start_frame=int(db.pose_frame[pose]),
         hit_frame=b.hit, contact_frame=db.clips[clip].contact_frame, cost=b.cost, d_q=b.d_q,
         d_c=b.d_c, reachable=reachable, candidates=n, pruned_by_box=pruned,
         align_yaw_rad=float(np.angle(np.exp(1j * yaw))),
@@ -137,26 +177,104 @@ def _result(db: Database, b: _Best, c_r: F64, reachable: bool, n: int, pruned: i
     )  # fmt: skip
 
 
-def _candidates(db: Database, q: F64, order: int, c_r: F64, cfg: SearchConfig) -> tuple[I64, I64]:
-    """Leaves of the nearest clusters plus their links, until enough pass the box rule.
+def _ranges(ptr: I64, groups: I64) -> I64:
+    """The rows of ``groups``, concatenated (CSR ``ptr``)."""
+    lo, n = ptr[groups], ptr[groups + 1] - ptr[groups]
+    total = int(n.sum())
+    if not total:
+        return np.zeros(0, np.int64)
+    base = np.repeat(lo - np.concatenate(([0], np.cumsum(n)[:-1])), n)
+    return base + np.arange(total)
 
-    Returns all gathered candidates and the eligible ones among them.
+
+#: Float32 slack on the cluster bounds (units of the clouds, i.e. of the actor's
+#: height): the banks' sums are float32.
+BOUND_SLACK = 1e-3
+
+
+@dataclass
+class _Walk:
+    """A clustered walk's result: the best pose, rows considered, rows the box dropped."""
+
+    best: _Best
+    seen: int = 0
+    pruned: int = 0
+
+
+def _group_bounds(
+    db: Database, q: F64, order: int, c_r: F64, cfg: SearchConfig, box: bool
+) -> tuple[I64, F64]:
+    """Groups of ``order``, nearest bound first, and their exact cost bounds.
+
+    ``box``: only groups whose union box holds c_r. Posture: the triangle inequality
+    (``index``). Target: align q_r onto the centroid; each pose's own alignment, seen
+    in the cluster's common frame, turns about the same centroid by at most
+    ``asin(sqrt(S_q) * radius / |A + iB|)`` (Cauchy-Schwarz on Kovar's sums, S_q the
+    query's horizontal spread), which moves c_r by at most ``2 sin(turn / 2) * rho``;
+    so ``d_c >= dist(c_r in the common frame, common box) - that``.
     """
-    ranked = np.argsort(db.centroid_bank.align(q).cost)[: cfg.max_clusters]
-    seen: list[I64] = []
-    good: list[I64] = []
-    n_good = 0
-    for g in ranked:
-        leaves = db.leaves(int(g), order).astype(np.int64)
-        links = db.similar[leaves].ravel()
-        rows: I64 = np.concatenate((leaves, links[links >= 0])).astype(np.int64)
-        ok = rows[eligible(db, rows, c_r, cfg.box_margin_m)]
-        seen.append(rows)
-        good.append(ok)
-        n_good += len(ok)
-        if n_good >= cfg.min_candidates:
+    ix, h = db.index, db.actor_height_m
+    k = ix.n_clusters
+    gids = order * k + np.arange(k)
+    live = np.diff(ix.group_ptr)[gids] > 0
+    if box:
+        live &= _in_box(ix.group_box[gids], c_r, cfg.box_margin_m)
+    gids = gids[live]
+    cl = gids - order * k
+    al, mag, spread_q = db.centroid_bank.align_parts(q, cl)
+    r = ix.group_radius[gids] + BOUND_SLACK
+    lb_q = np.maximum(np.sqrt(al.cost) - r, 0.0) * h
+    local = inverse_transform(c_r, al.yaw_rad, al.x0 * h, al.z0 * h)
+    pbar = db.centroid_bank.centroid[cl] * h
+    rho = np.hypot(local[:, 0] - pbar[:, 0], local[:, 2] - pbar[:, 1])
+    sin_turn = np.sqrt(spread_q) * r / np.maximum(mag, 1e-12)
+    chord = np.where(sin_turn < 1.0, 2.0 * np.sin(np.arcsin(np.minimum(sin_turn, 1.0)) / 2), 2.0)
+    cbox = ix.common_box[gids]
+    gap = np.maximum(np.maximum(cbox[:, 0] - local, local - cbox[:, 1]), 0.0)
+    lb_c = np.maximum(np.linalg.norm(gap, axis=1) - chord * rho - BOUND_SLACK * h, 0.0)
+    lb = cfg.w_q * lb_q + cfg.w_c * lb_c
+    ranked = np.argsort(lb, kind="stable")
+    return gids[ranked], lb[ranked]
+
+
+def _links(db: Database, best: _Best, c_r: F64 | None, cfg: SearchConfig) -> I64:
+    """Index rows of the best pose's ``similar`` links that pass the box rule."""
+    ix = db.index
+    links = db.similar[int(ix.pose[best.row])]
+    rows = ix.row_of_pose[links[links >= 0]]
+    rows = rows[rows >= 0]
+    if c_r is not None:
+        rows = rows[_in_box(ix.box[rows], c_r, cfg.box_margin_m)]
+    return rows
+
+
+def _walk(db: Database, q: F64, order: int, c_r: F64, cfg: SearchConfig, box: bool) -> _Walk:
+    """Figure 5 with the exact group bound (module docstring); ``box``: apply the box rule."""
+    ix = db.index
+    gids, lb = _group_bounds(db, q, order, c_r, cfg, box)
+    sizes = np.cumsum(np.diff(ix.group_ptr)[gids])
+    w = _Walk(_Best())
+    i, batch, evaluated = 0, cfg.min_candidates, 0
+    while i < len(gids) and lb[i] < w.best.cost:
+        if w.best.row >= 0 and (evaluated >= cfg.max_poses or i >= cfg.max_clusters):
             break
-    return np.unique(np.concatenate(seen)), np.unique(np.concatenate(good))
+        done = sizes[i - 1] if i else 0
+        j = max(i + 1, int(np.searchsorted(sizes, done + batch)))
+        j = min(j, int(np.searchsorted(lb, w.best.cost)))  # groups past the bound: never
+        rows = _ranges(ix.group_ptr, gids[i:j])
+        w.seen += len(rows)
+        if box:
+            n = len(rows)
+            rows = rows[_in_box(ix.box[rows], c_r, cfg.box_margin_m)]
+            w.pruned += n - len(rows)
+        before = w.best.row
+        w.best = _evaluate(db, q, c_r, rows, cfg, w.best)
+        if w.best.row != before and w.best.row >= 0:
+            w.best = _evaluate(db, q, c_r, _links(db, w.best, c_r if box else None, cfg), cfg,
+                               w.best)  # fmt: skip
+        evaluated += len(rows)
+        i, batch = max(j, i + 1), batch * 2
+    return w
 
 
 def search(
@@ -174,15 +292,12 @@ def search(
     o = parse_order(order)
     q = _check(posture, db, o)
     c_r = scale_target(target_m, db.actor_height_m, character_height_m)
-    rows, chosen = _candidates(db, q, o, c_r, config)
-    pruned, reachable = int(len(rows) - len(chosen)), True
-    if not len(chosen):
-        # the box rule must not lose a reachable target the clusters missed
-        chosen = _eligible_anywhere(db, o, c_r, config.box_margin_m)
-        reachable = bool(len(chosen))
-        chosen = chosen if reachable else (rows if len(rows) else db.order_poses[o])
-    best = _evaluate(db, q, c_r, chosen, config, prune=True)
-    return _result(db, best, c_r, reachable, len(rows), pruned)
+    w = _walk(db, q, o, c_r, config, box=True)
+    # no budget cut applies before a first eligible pose: an empty walk is exact
+    reachable = w.best.row >= 0
+    if not reachable:
+        w = _walk(db, q, o, c_r, config, box=False)
+    return _result(db, w.best, c_r, reachable, w.seen, w.pruned)
 
 
 def search_exhaustive(
@@ -194,8 +309,10 @@ def search_exhaustive(
     o = parse_order(order)
     q = _check(posture, db, o)
     c_r = scale_target(target_m, db.actor_height_m, character_height_m)
-    rows = db.order_poses[o]
-    ok = eligible(db, rows, c_r, config.box_margin_m)
-    reachable = bool(ok.any())
-    best = _evaluate(db, q, c_r, rows[ok] if reachable else rows, config, prune)
-    return _result(db, best, c_r, reachable, len(rows), int(len(rows) - ok.sum()))
+    ix = db.index
+    span = ix.order_rows(o)
+    ok = np.flatnonzero(_in_box(ix.box[span], c_r, config.box_margin_m)) + span.start
+    reachable = bool(len(ok))
+    best = _evaluate(db, q, c_r, ok if reachable else span, config, _Best(), prune)
+    n = span.stop - span.start
+    return _result(db, best, c_r, reachable, n, n - len(ok))

@@ -12,15 +12,19 @@ class SearchConfig:
 
     Attributes:
         w_q, w_c: eq. 6 weights of the posture distance and the target distance.
-        min_candidates: leaves to gather before the clustered search stops probing clusters.
-        max_clusters: most clusters probed, nearest centroid first.
+        min_candidates: leaves in the clustered walk's first batch of groups (each
+            batch doubles).
+        max_clusters: most (order, cluster) groups walked once an eligible pose is found.
+        max_poses: the walk's budget: once this many eligible leaves are evaluated it
+            stops even if its bound has not proved the answer optimal (p99 time cap).
         box_margin_m: slack around each strike box, metres at the actor's scale.
     """
 
     w_q: float = 1.0
     w_c: float = 1.0
     min_candidates: int = 256
-    max_clusters: int = 16
+    max_clusters: int = 100_000
+    max_poses: int = 8192
     box_margin_m: float = 0.0
 
     def __post_init__(self) -> None:
@@ -28,8 +32,10 @@ class SearchConfig:
             raise ValueError(
                 f"weights must be non-negative and not both zero: {self.w_q}, {self.w_c}"
             )
-        if self.min_candidates < 1 or self.max_clusters < 1 or self.box_margin_m < 0:
-            raise ValueError("min_candidates and max_clusters must be >= 1, box_margin_m >= 0")
+        if min(self.min_candidates, self.max_clusters, self.max_poses) < 1:
+            raise ValueError("min_candidates, max_clusters and max_poses must be >= 1")
+        if self.box_margin_m < 0:
+            raise ValueError("box_margin_m must be >= 0")
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,8 @@
 
 A folder may hold any skeleton convention and length unit (``units.guess_scale``);
 clips missing from the annotations file are annotated from the motion itself
-(``server.library.annotate``). The actor's height is the median of the clips'.
+(``server.library.annotate``), and each clip's facing is estimated
+(``features.estimate_facing``). The actor's height is the median of the clips'.
 """
 
 from __future__ import annotations
@@ -46,27 +47,32 @@ def _auto(motion: Motion) -> dict[str, Any]:
     return dict(annotate.annotate(motion).to_dict())
 
 
-def features_of(motion: Motion, name: str, ann: dict[str, Any]) -> tuple[ClipFeatures, float]:
-    """A clip's search features and the actor height its annotation gives."""
+def features_of(
+    motion: Motion, name: str, ann: dict[str, Any], facing_rad: float | None = None
+) -> tuple[ClipFeatures, float]:
+    """A clip's search features and the actor height its annotation gives
+    (``facing_rad`` None: the facing is estimated, as for captures)."""
     height = float(ann["actor_height_m"])
     contact = ann.get("contact_frame")
     clip = clipmod.from_motion(
         motion, name=name, kind=str(ann["type"]), side=ann.get("side"),
         strike_joint=str(ann.get("strike_joint") or ""),
         contact_frame=-1 if contact is None else int(contact), actor_height_m=height,
+        facing_rad=facing_rad,
     )  # fmt: skip
     return clip, height
 
 
 def from_motions(
     motions: Iterable[tuple[str, Motion]], annotations: dict[str, dict[str, Any]],
-    total: int, progress: Progress | None = None,
+    total: int, progress: Progress | None = None, facing_rad: float | None = None,
 ) -> tuple[list[ClipFeatures], float]:  # fmt: skip
-    """Features of named motions (annotated from ``annotations`` or automatically)."""
+    """Features of named motions (annotated from ``annotations`` or automatically);
+    ``facing_rad``: every clip's facing yaw, None to estimate each."""
     out, heights = [], []
     for i, (name, motion) in enumerate(motions):
         ann = annotations.get(name) or _auto(motion)
-        clip, h = features_of(motion, name, ann)
+        clip, h = features_of(motion, name, ann, facing_rad)
         out.append(clip)
         heights.append(h)
         if progress:
@@ -91,13 +97,16 @@ def from_folder(
 
 
 def from_library(progress: Progress | None = None) -> tuple[list[ClipFeatures], float]:
-    """The built-in library (server/library/catalog.py) and its actor's height."""
+    """The built-in library (server/library/catalog.py) and its actor's height.
+
+    Its clips are authored facing +Z (the behaviour plays them so): facing yaw 0.
+    """
     from server.library import catalog
 
     infos = list(catalog.load_catalog())
     anns = {i.name: _info_dict(i) for i in infos}
     pairs = ((i.name, catalog.load_motion(i.name)) for i in infos)
-    return from_motions(pairs, anns, len(infos), progress)
+    return from_motions(pairs, anns, len(infos), progress, facing_rad=0.0)
 
 
 def _info_dict(info: Any) -> dict[str, Any]:

@@ -101,7 +101,8 @@ def test_corrupt_truncated_and_wrong_version_files(db: Database, tmp_path: Path)
         dbfile.save(db, old)
     finally:
         dbfile.VERSION -= 1
-    for path, words in ((junk, "not a readable"), (cut, "not a readable"), (old, "version 2")):
+    newer = f"version {dbfile.VERSION + 1}"
+    for path, words in ((junk, "not a readable"), (cut, "not a readable"), (old, newer)):
         with pytest.raises(dbfile.DatabaseError, match=re.escape(str(path))) as e:
             dbfile.load(path)
         assert words in str(e.value)
