@@ -118,7 +118,7 @@ class Fighter:
             p.kind == "strike"
             and contact_s is not None
             and not p.contact_done
-            and p.t(now_s) >= contact_s
+            and p.t(now_s) >= contact_s - 1e-6
         ):
             p.contact_done = True
             self.state = State.RETRACTING
@@ -175,7 +175,12 @@ class Fighter:
         contact frame: the frame streamed at contact shows the strike point on the target.
         """
         contact_s = plan.contact_frame * plan.motion.frame_time_s
-        start = now_s - float(np.mod(contact_s, tick_s))
+        ticks = contact_s / tick_s
+        # Rounding would put a whole-tick contact a tick late: snap within a microsecond.
+        lead_s = (
+            0.0 if abs(ticks - round(ticks)) * tick_s < 1e-6 else (ticks - np.floor(ticks)) * tick_s
+        )
+        start = now_s - float(lead_s)
         self._fade_from_last(now_s, plan.blend_in_s)
         origin = self.root_m.copy()
         self.playing = _Playing(
