@@ -133,3 +133,27 @@ def test_an_order_during_a_step_starts_after_it_from_planted_feet() -> None:
     end = first_strike + next(i for i, s in enumerate(states[first_strike:]) if s not in striking)
     assert set(states[first_strike:end]) == set(striking)  # no step inside the strike
     assert states[first_strike - 1] in (wire.FighterState.MOVING, wire.FighterState.GUARD)
+
+
+def test_with_a_walking_user_every_reachable_strike_lands_within_a_centimetre() -> None:
+    from clients.tracker_replay import synthetic
+
+    w = make_world()
+    orders = ("kick-left", "kick-right", "punch-left", "punch-right")
+    reachable: dict[int, bool] = {}
+    errors: dict[int, float] = {}
+    for k in range(round(40.0 / DT)):
+        t = k * DT
+        pos, rot = synthetic.head_pose(t)
+        w.offer_sample(PoseSample("head", t, pos, rot, "replay"))
+        if k % 150 == 75:
+            w.order(orders[(k // 150) % 4], t)
+        for e in w.tick(t).events:
+            if e.kind == "strike_started":
+                reachable[e.extra["order_id"]] = e.extra["reachable"]
+            elif e.kind == "contact":
+                errors[e.extra["order_id"]] = float(e.error_m)
+    assert len(errors) >= 12
+    hits = [oid for oid, ok in reachable.items() if ok and oid in errors]
+    assert len(hits) >= len(errors) // 2
+    assert all(errors[oid] < 0.01 for oid in hits), {oid: errors[oid] for oid in hits}
