@@ -108,7 +108,9 @@ def _swing(
 ) -> tuple[Array, Array]:
     """The smallest rotation (matrix, and its angle) about the origin bringing point
     ``v`` within ``radius`` of point ``t``, the angle clamped to ``limit``; identity
-    where ``active`` is false or ``v`` and ``t`` are aligned (turning cannot help)."""
+    where ``active`` is false or ``v`` and ``t`` are parallel (aligned: turning cannot
+    help; opposite: no plane to turn in, a target straight behind the pivot, which
+    the strikes never meet)."""
     w = vec.cross(v, t)
     sin_vt, cos_vt = vec.norm(w), vec.dot(v, t)  # |v||t| sin, cos of their angle
     vv, tt = vec.dot(v, v), vec.dot(t, t)

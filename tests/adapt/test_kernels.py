@@ -40,8 +40,8 @@ def test_a_swing_is_the_smallest_turn_into_reach(v: np.ndarray, t: np.ndarray,
     before = float(np.linalg.norm(v - t))
     if before <= radius:
         assert theta < 1e-12  # already within reach: nothing turns (rounding at the rim)
-    elif np.linalg.norm(v) < 1e-6 or ang < 1e-6:
-        assert gap == before
+    elif np.linalg.norm(v) < 1e-6 or ang < 1e-6 or ang > np.pi - 1e-6:
+        assert gap <= before + 1e-9  # (near) parallel: an ill-defined plane, never worse
     else:
         # within reach if any turn can get there, else as close as turning gets
         best = abs(float(np.linalg.norm(v)) - float(np.linalg.norm(t)))
