@@ -25,6 +25,9 @@ COMMAND_MODULES = (
 )
 
 
+GROUP_HELP = {"db": "the motion database: info, build", "bench": "benchmarks (not tests)"}
+
+
 @dataclass(frozen=True)
 class Command:
     """One subcommand: ``path`` such as ``("db", "info")``; ``run`` returns the exit code."""
@@ -58,7 +61,8 @@ def build_parser(commands: Sequence[Command]) -> argparse.ArgumentParser:
                     dest=f"cmd{len(parent)}", required=True
                 )
             leaf = depth == len(cmd.path)
-            parsers[key] = groups[parent].add_parser(key[-1], help=cmd.help if leaf else None)
+            text = cmd.help if leaf else GROUP_HELP.get(key[-1])
+            parsers[key] = groups[parent].add_parser(key[-1], help=text)
         cmd.configure(parsers[cmd.path])
         parsers[cmd.path].set_defaults(_run=cmd.run)
     return parser

@@ -23,7 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--loop", action="store_true", help="replay a recorded file forever")
     p.add_argument("--duration-s", type=float, help="stop after this long (default: forever)")
     p.add_argument("--body", default="head", help="OSC body name (default head)")
-    p.add_argument("--dtrack-id", type=int, default=1, help="DTrack body id (default 1)")
+    p.add_argument("--dtrack-id", type=int, default=0, help="DTrack body id (default 0)")
     return p
 
 
