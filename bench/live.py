@@ -32,10 +32,7 @@ def library() -> ClipLibrary:
 
 def planner() -> Planner:
     if "planner" not in _CACHE:
-        clips = library().clips.values()
-        _CACHE["planner"] = builtin_planner(
-            {c.name: c.support_joint for c in clips if c.support_joint}
-        )
+        _CACHE["planner"] = builtin_planner()
     p = _CACHE["planner"]
     assert isinstance(p, Planner)
     return p

@@ -181,6 +181,10 @@ class Server:
     # -- lifecycle ---------------------------------------------------------------
 
     async def start(self) -> None:
+        for fighter in self.world.fighters.values():
+            # Strike planning's first call builds caches; do it before anyone orders.
+            pose = fighter.pose_root(0.0)
+            self.executor.submit(self.world.planner.warm_up, fighter.character, pose)
         await self._start_edges()
         self._tasks.append(asyncio.create_task(self._tick_loop(), name="tick"))
         if self.cfg.replay_enabled:

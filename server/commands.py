@@ -8,9 +8,9 @@ import contextlib
 import json
 import logging
 
-from server import app, config
+from server import app, config, record
 from server.behaviour.clips import builtin_library
-from server.behaviour.strike import builtin_planner
+from server.behaviour.strike import make_planner
 from server.cli import Command
 from server.motion import characters
 
@@ -37,6 +37,8 @@ def _configure(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--no-replay", dest="replay", action="store_false")
     p.add_argument("--record-dir", help="where session logs go ('' turns recording off)")
+    p.add_argument("--db", dest="database", help="a search database file (default: built-in)")
+    p.add_argument("--motions", dest="motions_dir", help="the BVH folder the --db was built from")
 
 
 def load_config(args: argparse.Namespace) -> config.Config:
@@ -50,6 +52,8 @@ def load_config(args: argparse.Namespace) -> config.Config:
         "replay": args.replay,
         "vrpn": tuple(args.vrpn) if args.vrpn else None,
         "record_dir": args.record_dir,
+        "database": args.database,
+        "motions_dir": args.motions_dir,
     }
     return config.load(args.config, overrides)
 
@@ -77,9 +81,7 @@ def _run(args: argparse.Namespace) -> int:
         )
     chars = characters.library()
     library = builtin_library()
-    planner = builtin_planner(
-        {c.name: c.support_joint for c in library.clips.values() if c.support_joint}
-    )
+    planner = make_planner(cfg)
     with contextlib.suppress(KeyboardInterrupt):
         asyncio.run(app.run(cfg, library, chars, planner, on_ready=lambda r: _announce(cfg, r)))
     return 0
@@ -106,9 +108,9 @@ def _run_replay(args: argparse.Namespace) -> int:
     from server.replay_session import replay
 
     library = builtin_library()
-    planner = builtin_planner(
-        {c.name: c.support_joint for c in library.clips.values() if c.support_joint}
-    )
+    header = next(iter(record.read(args.log)))
+    cfg = config.load(None, {**header["config"], "record_dir": ""}, environ={})
+    planner = make_planner(cfg)
     outcome = replay(args.log, library, characters.library(), planner)
     if args.json:
         print(json.dumps(outcome.to_dict(), indent=2))

@@ -46,7 +46,7 @@ class TrackingConfig:
 @dataclass(frozen=True)
 class SearchConfig:
     w_posture: float = 1.0  # w_q of the paper's eq. 6
-    w_constraint: float = 4.0  # w_c of the paper's eq. 6
+    w_constraint: float = 1.0  # w_c of the paper's eq. 6
 
 
 @dataclass(frozen=True)
@@ -80,6 +80,10 @@ class Config:
     osc_order_sources: tuple[str, ...] = ("127.0.0.0/8", "::1/128")
     max_body_bytes: int = 16384
     ws_rate_hz: float = 50.0  # WebSocket messages a client may send a second (bursts of 2x)
+    database: str | None = (
+        None  # a search database file (sparring db build); None: the built-in library
+    )
+    motions_dir: str | None = None  # the BVH clips that database was built from
     record_dir: str | None = "~/.local/state/sparring/sessions"  # session logs; "" or None: off
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     search: SearchConfig = field(default_factory=SearchConfig)

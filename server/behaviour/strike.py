@@ -23,6 +23,7 @@ from server.adapt import blend, feet, pipeline
 from server.adapt import body as bd
 from server.adapt import representation as rp
 from server.adapt.offline import Clip
+from server.config import Config, ConfigError
 from server.motion import kinematics
 from server.motion.characters import Character
 from server.motion.motion import Motion
@@ -32,7 +33,7 @@ from server.search import features, query
 from server.search.database import Database
 
 BLEND_IN_S = 0.15
-_SIDES = {"LeftToeBase": 0, "LeftFoot": 0, "RightToeBase": 1, "RightFoot": 1}
+MIN_LEAD_S = 0.25  # at least this long from the strike's first frame to contact
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,12 +80,11 @@ class Planner:
         self,
         db: Database,
         load_clip: Callable[[str], Clip],
-        support_joints: dict[str, str] | None = None,
         search: query.SearchConfig | None = None,
     ) -> None:
+        """``load_clip``: a database clip by name (with its annotated support foot)."""
         self.db = db
         self._load_clip = load_clip
-        self._support = dict(support_joints or {})
         self.search_config = search or query.SearchConfig()
         self._clips: dict[str, Clip] = {}
         self._bodies: dict[str, bd.Body] = {}
@@ -113,6 +113,12 @@ class Planner:
         chosen = self._choose(order, target_root_m, pose_root, character)
         start_feet = feet.toe_bases(_joint_positions(character.skeleton, pose_root))
         return self._adapt(order, target_root_m, start_feet, character, chosen)
+
+    def warm_up(self, character: Character, pose_root: Pose) -> None:
+        """Run every order once (caches, lazy tables), so the first real order is fast."""
+        target = np.array([0.0, 0.88, 0.36]) * character.height_m  # a head in striking range
+        for order in ("kick-left", "kick-right", "punch-left", "punch-right"):
+            self.plan(order, target, pose_root, character)
 
     def replan(self, plan: StrikePlan, character: Character) -> StrikePlan:
         """The same clip, alignment and target on another character (a switch mid-strike)."""
@@ -159,11 +165,12 @@ class Planner:
         t0 = time.perf_counter()
         clip, start, contact = chosen.clip, chosen.start, chosen.contact
         planted = clip.planted()
-        support = _SIDES.get(self._support.get(chosen.name, ""))
-        if support is None:
-            support = pipeline.support_side(order, planted, start, contact)
+        support = pipeline.support_side(order, planted, start, contact, clip.support)
         _, begin = blend.sync(np.ones((2, 2), bool), 0, planted, support, start, min_hold=1)
         begin = start if begin < 0 or begin >= contact else begin
+        # The blend from the current pose needs time before contact: start earlier if need be.
+        lead = round(MIN_LEAD_S / clip.frame_time_s)
+        begin = max(0, min(begin, contact - lead))
         rep = rp.encode(clip.gpos_m[begin:], clip.grot[begin:], clip.body)
         skel = character.skeleton
         s = pipeline.adapt(
@@ -193,6 +200,7 @@ class Planner:
             contact,
             chosen.yaw_rad,
             chosen.shift_m,
+            min(BLEND_IN_S, 0.6 * (contact - begin) * clip.frame_time_s),
         )
 
 
@@ -209,14 +217,26 @@ def _posture(pose_root: Pose, character: Character) -> NDArray[np.float64]:
     return features.posture(skel, pose_root[1], lpos, character.height_m)
 
 
-def builtin_planner(support_joints: dict[str, str] | None = None) -> Planner:
+def builtin_planner(search: query.SearchConfig | None = None) -> Planner:
     """A planner over a database built in memory from the built-in library."""
     from server.adapt import offline
     from server.search import build, sources
 
     clips, actor_height_m = sources.from_library()
-    return Planner(
-        build.build(clips, actor_height_m),
-        lambda name: offline.load_clip(name, None),
-        support_joints,
-    )
+    db = build.build(clips, actor_height_m)
+    return Planner(db, lambda name: offline.load_clip(name, None), search)
+
+
+def make_planner(cfg: Config) -> Planner:
+    """The planner ``cfg`` asks for: the built-in library, or a database file and its clips."""
+    from server.adapt import offline
+    from server.search import dbfile
+
+    search = query.SearchConfig(w_q=cfg.search.w_posture, w_c=cfg.search.w_constraint)
+    if cfg.database is None:
+        return builtin_planner(search)
+    folder = cfg.motions_dir
+    if folder is None:
+        raise ConfigError("database needs motions_dir: the folder of BVH clips it was built from")
+    db = dbfile.load(cfg.database)
+    return Planner(db, lambda name: offline.load_clip(name, folder), search)
