@@ -157,3 +157,36 @@ def test_with_a_walking_user_every_reachable_strike_lands_within_a_centimetre() 
     hits = [oid for oid, ok in reachable.items() if ok and oid in errors]
     assert len(hits) >= len(errors) // 2
     assert all(errors[oid] < 0.01 for oid in hits), {oid: errors[oid] for oid in hits}
+
+
+def test_a_capture_database_drives_the_fighter_like_the_built_in_one(tmp_path: object) -> None:
+    from pathlib import Path
+
+    from server.behaviour.strike import make_planner
+    from server.search import build, dbfile, sources
+    from tests.conftest import MOCAP
+
+    folder = MOCAP / "accad-male2"
+    clips, height = sources.from_folder(folder)
+    path = Path(str(tmp_path)) / "accad.sdb"
+    dbfile.save(build.build(clips, height), path)
+    cfg = config.load(
+        None, {"record_dir": "", "database": str(path), "motions_dir": str(folder)}, environ={}
+    )
+    w = World(cfg, library(), characters.library(), make_planner(cfg), _now, 0.0)
+    head = still((0.1, 1.55, 0.2))
+    settle(w, head)
+    out = run(
+        w,
+        head,
+        6.0,
+        11.0,
+        {
+            int(6.0 / DT): lambda w, t: w.order("kick-right", t),
+            int(8.5 / DT): lambda w, t: w.order("punch-left", t),
+        },
+    )
+    started = [e for e in out if getattr(e, "kind", None) == "strike_started"]
+    contacts = [e for e in out if getattr(e, "kind", None) == "contact"]
+    assert [e.extra["clip"].startswith("Male2_") for e in started] == [True, True]
+    assert len(contacts) == 2 and all(c.error_m < 0.01 for c in contacts), contacts
