@@ -6,28 +6,34 @@
 // hence the same frame id, at the same wall-clock time, without talking to the others.
 // Pure: times are passed in (seconds), nothing reads a clock.
 
-/** Maps local seconds to server seconds: offset = min over recent frames of (arrival - stamp). */
+/**
+ * Maps local seconds to server seconds. The offset (local - server) is the smallest arrival
+ * delay seen: it drops at once to a faster arrival and otherwise rises only slowly (clock drift
+ * is parts per million), so a busy page whose frames all arrive late keeps its best estimate.
+ */
 export class ServerClock {
-  constructor(window = 240) {
-    this.window = window; // frames kept for the minimum (4 s at 60 Hz: follows slow drift)
-    this.offsets = [];
+  constructor(drift = 1e-3) {
+    this.drift = drift; // how fast (s per s) the estimate may creep up, far above real drift
+    this.reset();
   }
 
-  reset() { this.offsets = []; }
+  reset() { this.offset = null; this.lastArrival_s = null; }
 
   observe(serverTime_s, arrival_s) {
-    this.offsets.push(arrival_s - serverTime_s);
-    if (this.offsets.length > this.window) this.offsets.shift();
+    const sample = arrival_s - serverTime_s;
+    const aged = this.offset === null ? sample : this.offset + this.drift * Math.max(arrival_s - this.lastArrival_s, 0);
+    this.offset = Math.min(aged, sample);
+    this.lastArrival_s = arrival_s;
   }
 
-  get ready() { return this.offsets.length > 0; }
+  get ready() { return this.offset !== null; }
 
   /** Local seconds minus server seconds (null before the first frame). */
-  get offset_s() { return this.ready ? Math.min(...this.offsets) : null; }
+  get offset_s() { return this.offset; }
 
-  serverTime(local_s) { return local_s - this.offset_s; }
+  serverTime(local_s) { return local_s - this.offset; }
 
-  localTime(server_s) { return server_s + this.offset_s; }
+  localTime(server_s) { return server_s + this.offset; }
 }
 
 /** The newest frames, in server-time order, and the pair around a given server instant. */

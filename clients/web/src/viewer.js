@@ -186,6 +186,7 @@ function debugApi(viewer) {
     /** Draw one more frame, then hold it (resolves once drawn); resume() goes on. */
     pause() { return new Promise((resolve) => { viewer.pauseAfterDraw = resolve; }); },
     resume() { viewer.paused = false; },
+    clockOffset_s() { return viewer.clock.offset_s; },
     frameTimes() { return viewer.history.frames.map((f) => [f.frame_id, f.server_time_s]); },
     localTimeOf(server_s) { return viewer.clock.ready ? viewer.clock.localTime(server_s + viewer.options.lag_s) : null; },
     frameIdAt(epoch_s) { return viewer.sampleAtEpoch(epoch_s)?.frame_id ?? null; },

@@ -20,14 +20,17 @@ function frame(id, t, rootX, yawRad, extra = {}) {
   };
 }
 
-test('the clock offset is the smallest arrival delay seen', () => {
-  const clock = new ServerClock(3);
+test('the clock offset is the smallest arrival delay seen, creeping up only slowly', () => {
+  const clock = new ServerClock(1e-3);
   assert.equal(clock.ready, false);
-  clock.observe(1.0, 101.005); clock.observe(1.1, 101.12); clock.observe(1.2, 101.23);
-  assert.ok(Math.abs(clock.offset_s - 100.005) < 1e-9);
+  clock.observe(1.0, 101.02); clock.observe(1.1, 101.105);
+  assert.ok(Math.abs(clock.offset_s - 100.005) < 1e-9); // dropped at once to the faster arrival
   assert.ok(Math.abs(clock.serverTime(102.005) - 2.0) < 1e-9);
-  clock.observe(1.3, 101.33); // the window is 3: the 100.005 estimate ages out
-  assert.ok(Math.abs(clock.offset_s - 100.02) < 1e-9);
+  assert.ok(Math.abs(clock.localTime(2.0) - 102.005) < 1e-9);
+  clock.observe(11.105, 111.305); // 10.2 s later, a late frame: up by 10.2 ms, not 195
+  assert.ok(Math.abs(clock.offset_s - 100.0152) < 1e-9);
+  clock.reset();
+  assert.equal(clock.ready, false);
 });
 
 test('the history finds the pair around an instant and holds the newest past the end', () => {
