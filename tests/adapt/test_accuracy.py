@@ -15,6 +15,7 @@ from server.adapt import representation as rp
 from server.adapt.offline import Clip, clip_of
 from server.library import annotate, catalog
 from server.motion import bvh, characters
+from tests.conftest import MOCAP
 
 CHARS = list(characters.library().values())
 BODIES = bd.stack([c.skeleton for c in CHARS])
@@ -35,7 +36,7 @@ def _source(db: str, order: str) -> tuple[rp.Rep, np.ndarray, int]:
         clip = clip_of(catalog.load_motion(name))
         contact = int(catalog.clip_info(name).contact_frame or 0)
     else:
-        m = bvh.read(f"/work/shared/mocap/accad-male2/{ACCAD[order]}.bvh", scale=0.01)
+        m = bvh.read(MOCAP / "accad-male2" / f"{ACCAD[order]}.bvh", scale=0.01)
         c0 = clip_of(m)
         g, r = capture.to_root_frame(c0.gpos_m, c0.grot)
         clip = Clip(g, r, c0.body, c0.frame_time_s)
