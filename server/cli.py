@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     "server.search.commands",
     "server.adapt.commands",
     "server.commands",
+    "bench.commands",
 )
 
 

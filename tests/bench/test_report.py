@@ -1,0 +1,68 @@
+"""The report pipeline on toy sizes: every section, plot and JSON file is produced and
+REPORT.md shows the paper's rows beside ours (no timing is checked: speed is bench's)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from bench import report
+from server import cli
+from server.search.clips import ORDERS
+
+SECTIONS = ("## 1. The paper's table", "## 2. Search", "## 3. Accuracy", "## 4. What the design",
+            "## 5. The server", "## 6. Fighters per tick", "## 7. Filmstrips")  # fmt: skip
+PAPER_ROWS = ("| order -> search starts | 3 ms |", "| 0.28 s |", "| 40 ms |", "| 88 us |",
+              "| 515 us |", "| 1240 us |", "| 25-30 Hz |")  # fmt: skip
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def out(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("report")
+    report.run_all(report.Settings.tiny(), folder)
+    return folder
+
+
+def test_every_section_and_paper_row_is_in_the_report(out: Path) -> None:
+    text = (out / "REPORT.md").read_text(encoding="utf-8")
+    for heading in SECTIONS:
+        assert heading in text, heading
+    for row in PAPER_ROWS:
+        assert row in text, row
+    assert "Intel" in text or "cores" in text
+    assert "generated at commit `" in text
+
+
+def test_every_image_the_report_links_exists_and_is_a_png(out: Path) -> None:
+    text = (out / "REPORT.md").read_text(encoding="utf-8")
+    linked = [ln.split("](", 1)[1].rstrip(")") for ln in text.splitlines() if ln.startswith("![")]
+    expected = {"search_scaling.png", "adapt_vs_paper.png", "accuracy_variants.png",
+                "latency_cdf.png", "tick_jitter.png", "fighters_per_tick.png",
+                "accuracy_kid.png", "accuracy_giant.png",
+                *(f"filmstrip_{o}.png" for o in ORDERS)}  # fmt: skip
+    assert expected <= set(linked)
+    for name in linked:
+        data = (out / name).read_bytes()
+        assert data.startswith(PNG_MAGIC) and len(data) > 5000, name
+
+
+def test_raw_json_holds_the_figures_the_report_shows(out: Path) -> None:
+    for name in ("search", "adapt", "latency", "serverlat", "fighters", "order_path",
+                 "accuracy", "filmstrip", "meta"):  # fmt: skip
+        json.loads((out / f"{name}.json").read_text(encoding="utf-8"))
+    acc = json.loads((out / "accuracy.json").read_text(encoding="utf-8"))
+    assert set(acc["summary"]) == {"adapted", "no_eq1", "naive"}
+    # the design buys accuracy: the naive retarget misses where the pipeline hits
+    assert acc["summary"]["adapted"]["error_p50_m"] < acc["summary"]["naive"]["error_p50_m"]
+    meta = json.loads((out / "meta.json").read_text(encoding="utf-8"))
+    assert set(meta["durations_s"]) == set(report.sections(report.Settings(), out))
+
+
+def test_bench_report_redraws_from_the_json_alone(out: Path) -> None:
+    (out / "REPORT.md").unlink()
+    (out / "search_scaling.png").unlink()
+    assert cli.main(["bench", "report", "--out", str(out)]) == 0
+    assert (out / "REPORT.md").exists() and (out / "search_scaling.png").exists()
