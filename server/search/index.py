@@ -54,6 +54,10 @@ class SearchIndex:
         row_of_pose: ``(N,)`` row of each database pose, -1 for none.
         common_box: ``(G, 2, 3)`` union of the group's remaining paths in its cluster's
             common frame, metres at the actor's scale (empty groups: inverted).
+        box6: ``(M, 6)`` float32 ``(lo, -hi)`` of ``box``: the box rule is then one
+            comparison with ``(c, -c)``.
+        path_planes: ``(C, 3, L)`` float32 ``Database.hit_path_m`` with x, y, z as
+            contiguous planes (the distance to a target is three plane operations).
     """
 
     pose: I64
@@ -67,6 +71,8 @@ class SearchIndex:
     group_box: F32
     row_of_pose: I64
     common_box: F32
+    box6: F32
+    path_planes: F32
 
     @property
     def n_clusters(self) -> int:
@@ -144,4 +150,6 @@ def build_index(db: Database) -> SearchIndex:
         offset=(db.pose_frame[pose] - db.clip_first[clip]).astype(np.int64),
         root=db.pose_root[pose], group_ptr=gptr, group_radius=radius,
         group_box=_union(box, gptr), row_of_pose=row_of_pose, common_box=_union(common, gptr),
+        box6=np.concatenate((box[:, 0], -box[:, 1]), axis=1).astype(np.float32),
+        path_planes=np.ascontiguousarray(db.hit_path_m.transpose(0, 2, 1)),
     )  # fmt: skip

@@ -40,6 +40,7 @@ from server.search.clips import ORDERS, parse_order
 from server.search.database import Database
 from server.search.result import SearchConfig, SearchResult
 
+F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 
@@ -66,6 +67,12 @@ def _in_box(box: NDArray[np.float32], c: F64, margin_m: float) -> NDArray[np.boo
     return np.all((box[..., 0, :] - margin_m <= c) & (c <= box[..., 1, :] + margin_m), axis=-1)
 
 
+def _in_box6(box6: NDArray[np.float32], c: F64, margin_m: float) -> NDArray[np.bool_]:
+    """``_in_box`` on ``SearchIndex.box6`` rows."""
+    key = np.concatenate((c, -c)).astype(np.float32) + np.float32(margin_m)
+    return np.all(box6 <= key, axis=1)
+
+
 def eligible(db: Database, rows: I64, c_r: F64, margin_m: float = 0.0) -> NDArray[np.bool_]:
     """Box rule per pose (database pose indices): its clip's box and its own
     remaining-path box hold c_r. The clip's box is the union of its poses' boxes, so the
@@ -90,14 +97,25 @@ def _local_target(db: Database, c_r: F64, al: Alignment) -> F64:
     return inverse_transform(c_r, al.yaw_rad, al.x0 * h, al.z0 * h)
 
 
-def _path_distance(db: Database, clip: I64, offset: I64, root: F64, local: F64) -> tuple[F64, I64]:
-    """Least distance from each path (from ``offset`` on) to its ``local`` target."""
+def _path_distance(db: Database, clip: I64, offset: I64, root: F64, local: F64) -> F32:
+    """``(n, L)`` squared distances from each hit path to its ``local`` target (c_r in
+    the pose's root frame), inf before the pose's own frame (``offset``)."""
     target = transform(local, root[:, 0], root[:, 1], root[:, 2]).astype(np.float32)
-    diff = db.hit_path_m[clip] - target[:, None, :]
-    d2 = np.einsum("nlk,nlk->nl", diff, diff)
+    planes = db.index.path_planes[clip]
+    d2 = planes[:, 0] - target[:, 0, None]
+    d2 *= d2
+    for k in (1, 2):
+        e = planes[:, k] - target[:, k, None]
+        e *= e
+        d2 += e
     d2[np.arange(d2.shape[1])[None, :] < offset[:, None]] = np.inf
+    return d2
+
+
+def _nearest(db: Database, clip: I64, d2: F32) -> tuple[F64, I64]:
+    """Least distance of each row of ``d2`` and the clip frame where it is reached."""
     j = np.argmin(d2, axis=1)
-    return np.sqrt(d2[np.arange(len(clip)), j].astype(np.float64)), db.clip_first[clip] + j
+    return np.sqrt(d2[np.arange(len(j)), j].astype(np.float64)), db.clip_first[clip] + j
 
 
 def strike_distance(db: Database, rows: I64, c_r: F64, al: Alignment) -> tuple[F64, I64]:
@@ -105,7 +123,8 @@ def strike_distance(db: Database, rows: I64, c_r: F64, al: Alignment) -> tuple[F
     (``rows``: database pose indices; ``al``: their alignments onto q_r)."""
     clip = db.pose_clip[rows].astype(np.int64)
     offset = (db.pose_frame[rows] - db.clip_first[clip]).astype(np.int64)
-    return _path_distance(db, clip, offset, db.pose_root[rows], _local_target(db, c_r, al))
+    d2 = _path_distance(db, clip, offset, db.pose_root[rows], _local_target(db, c_r, al))
+    return _nearest(db, clip, d2)
 
 
 @dataclass
@@ -148,7 +167,9 @@ def _evaluate(
         if prune and lb[sel[0]] >= best.cost:
             break
         r = absrows[sel]
-        d_c, hit = _path_distance(db, ix.clip[r], ix.offset[r], ix.root[r], local[sel])
+        clip = ix.clip[r]
+        d2 = _path_distance(db, clip, ix.offset[r], ix.root[r], local[sel])
+        d_c, hit = _nearest(db, clip, d2)
         cost = cfg.w_q * d_q[sel] + cfg.w_c * d_c
         i = int(np.argmin(cost))
         if cost[i] < best.cost:
@@ -160,7 +181,9 @@ def _evaluate(
     return best
 
 
-def _result(db: Database, b: _Best, c_r: F64, reachable: bool, n: int, pruned: int) -> SearchResult:
+def _result(
+    db: Database, b: _Best, c_r: F64, reachable: bool, n: int, pruned: int, exact: bool = True
+) -> SearchResult:
     pose = int(db.index.pose[b.row])
     clip = int(db.pose_clip[pose])
     phi, ox, oz = db.pose_root[pose]
@@ -173,7 +196,7 @@ def _result(db: Database, b: _Best, c_r: F64, reachable: bool, n: int, pruned: i
         d_c=b.d_c, reachable=reachable, candidates=n, pruned_by_box=pruned,
         align_yaw_rad=float(np.angle(np.exp(1j * yaw))),
         align_translation_m=(b.x0 * h - float(shift[0]), 0.0, b.z0 * h - float(shift[2])),
-        target_actor_m=(float(c_r[0]), float(c_r[1]), float(c_r[2])),
+        target_actor_m=(float(c_r[0]), float(c_r[1]), float(c_r[2])), proven=exact,
     )  # fmt: skip
 
 
@@ -194,17 +217,21 @@ BOUND_SLACK = 1e-3
 
 @dataclass
 class _Walk:
-    """A clustered walk's result: the best pose, rows considered, rows the box dropped."""
+    """A clustered walk's result: the best pose, rows considered, rows the box dropped,
+    eligible rows evaluated, and whether the bound proved the best optimal."""
 
     best: _Best
     seen: int = 0
     pruned: int = 0
+    evaluated: int = 0
+    exact: bool = True
 
 
 def _group_bounds(
     db: Database, q: F64, order: int, c_r: F64, cfg: SearchConfig, box: bool
 ) -> tuple[I64, F64]:
-    """Groups of ``order``, nearest bound first, and their exact cost bounds.
+    """Groups of ``order``, likeliest first, and for each the least exact cost bound of
+    it and every group after it (the walk ends when that reaches the best cost).
 
     ``box``: only groups whose union box holds c_r. Posture: the triangle inequality
     (``index``). Target: align q_r onto the centroid; each pose's own alignment, seen
@@ -233,47 +260,82 @@ def _group_bounds(
     gap = np.maximum(np.maximum(cbox[:, 0] - local, local - cbox[:, 1]), 0.0)
     lb_c = np.maximum(np.linalg.norm(gap, axis=1) - chord * rho - BOUND_SLACK * h, 0.0)
     lb = cfg.w_q * lb_q + cfg.w_c * lb_c
-    ranked = np.argsort(lb, kind="stable")
-    return gids[ranked], lb[ranked]
+    # walk order: the likely cost (centroid distance, box distance without the turn);
+    # many bounds are 0, which alone would leave the walk in cluster order
+    guess = cfg.w_q * np.sqrt(al.cost) * h + cfg.w_c * np.linalg.norm(gap, axis=1) + lb
+    ranked = np.argsort(guess, kind="stable")
+    return gids[ranked], np.minimum.accumulate(lb[ranked][::-1])[::-1]
 
 
-def _links(db: Database, best: _Best, c_r: F64 | None, cfg: SearchConfig) -> I64:
-    """Index rows of the best pose's ``similar`` links that pass the box rule."""
+def _links(db: Database, best: _Best, c_r: F64, cfg: SearchConfig, box: bool) -> I64:
+    """Index rows of the best pose's ``similar`` links that pass the box rule (``box``)."""
     ix = db.index
     links = db.similar[int(ix.pose[best.row])]
     rows = ix.row_of_pose[links[links >= 0]]
     rows = rows[rows >= 0]
-    if c_r is not None:
+    if box:
         rows = rows[_in_box(ix.box[rows], c_r, cfg.box_margin_m)]
     return rows
 
 
+#: Hops along ``similar`` links after a walk the budget cut short.
+LINK_HOPS = 3
+
+
+def _follow_links(db: Database, q: F64, c_r: F64, cfg: SearchConfig, w: _Walk, box: bool) -> None:
+    """Figure 6's shortcut: from the best leaf to its similar poses, while that improves."""
+    for _ in range(LINK_HOPS):
+        before = w.best.row
+        w.best = _evaluate(db, q, c_r, _links(db, w.best, c_r, cfg, box), cfg, w.best)
+        if w.best.row == before:
+            return
+
+
 def _walk(db: Database, q: F64, order: int, c_r: F64, cfg: SearchConfig, box: bool) -> _Walk:
-    """Figure 5 with the exact group bound (module docstring); ``box``: apply the box rule."""
+    """Figure 5 with the exact group bound (module docstring); ``box``: apply the box rule.
+
+    Groups go in batches (the first of ``min_candidates`` rows, then growing within the
+    budget). When the budget or ``max_clusters`` ends the walk before the bound does, the
+    best leaf's ``similar`` links are followed (they reach poses of other clusters that
+    the walk did not get to) and the answer is marked not proven (``exact``).
+    """
     ix = db.index
+    w = _Walk(_Best())
+    span = ix.order_rows(order)
+    if span.stop - span.start <= cfg.min_candidates:
+        # the first batch would hold every group: bounding them costs more than it saves
+        rows = np.arange(span.start, span.stop)
+        w.seen = len(rows)
+        if box:
+            rows = rows[_in_box6(ix.box6[rows], c_r, cfg.box_margin_m)]
+        w.pruned, w.evaluated = w.seen - len(rows), len(rows)
+        w.best = _evaluate(db, q, c_r, rows, cfg, w.best)
+        return w
     gids, lb = _group_bounds(db, q, order, c_r, cfg, box)
     sizes = np.cumsum(np.diff(ix.group_ptr)[gids])
-    w = _Walk(_Best())
-    i, batch, evaluated = 0, cfg.min_candidates, 0
+    i, batch = 0, cfg.min_candidates
     while i < len(gids) and lb[i] < w.best.cost:
-        if w.best.row >= 0 and (evaluated >= cfg.max_poses or i >= cfg.max_clusters):
+        if w.best.row >= 0 and (w.evaluated >= cfg.max_poses or i >= cfg.max_clusters):
+            w.exact = False
+            _follow_links(db, q, c_r, cfg, w, box)
             break
         done = sizes[i - 1] if i else 0
         j = max(i + 1, int(np.searchsorted(sizes, done + batch)))
-        j = min(j, int(np.searchsorted(lb, w.best.cost)))  # groups past the bound: never
+        j = min(j, int(np.searchsorted(lb, w.best.cost)))  # all later bounds past the best
         rows = _ranges(ix.group_ptr, gids[i:j])
         w.seen += len(rows)
         if box:
             n = len(rows)
-            rows = rows[_in_box(ix.box[rows], c_r, cfg.box_margin_m)]
+            rows = rows[_in_box6(ix.box6[rows], c_r, cfg.box_margin_m)]
             w.pruned += n - len(rows)
-        before = w.best.row
         w.best = _evaluate(db, q, c_r, rows, cfg, w.best)
-        if w.best.row != before and w.best.row >= 0:
-            w.best = _evaluate(db, q, c_r, _links(db, w.best, c_r if box else None, cfg), cfg,
-                               w.best)  # fmt: skip
-        evaluated += len(rows)
-        i, batch = max(j, i + 1), batch * 2
+        w.evaluated += len(rows)
+        i = max(j, i + 1)
+        # batches grow fourfold (fewer, larger numpy calls), but the next one should not
+        # bring more eligible rows than the budget has left, at the share seen so far
+        share = max(w.evaluated / max(w.seen, 1), 0.05)
+        left = (cfg.max_poses - w.evaluated) / share
+        batch = int(max(cfg.min_candidates, min(4 * batch, left)))
     return w
 
 
@@ -297,7 +359,7 @@ def search(
     reachable = w.best.row >= 0
     if not reachable:
         w = _walk(db, q, o, c_r, config, box=False)
-    return _result(db, w.best, c_r, reachable, w.seen, w.pruned)
+    return _result(db, w.best, c_r, reachable, w.seen, w.pruned, w.exact)
 
 
 def search_exhaustive(
@@ -311,7 +373,7 @@ def search_exhaustive(
     c_r = scale_target(target_m, db.actor_height_m, character_height_m)
     ix = db.index
     span = ix.order_rows(o)
-    ok = np.flatnonzero(_in_box(ix.box[span], c_r, config.box_margin_m)) + span.start
+    ok = np.flatnonzero(_in_box6(ix.box6[span], c_r, config.box_margin_m)) + span.start
     reachable = bool(len(ok))
     best = _evaluate(db, q, c_r, ok if reachable else span, config, _Best(), prune)
     n = span.stop - span.start

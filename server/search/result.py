@@ -24,7 +24,7 @@ class SearchConfig:
     w_c: float = 1.0
     min_candidates: int = 256
     max_clusters: int = 100_000
-    max_poses: int = 8192
+    max_poses: int = 4096
     box_margin_m: float = 0.0
 
     def __post_init__(self) -> None:
@@ -55,6 +55,8 @@ class SearchResult:
             clip's capture coordinates into the fighter's root frame, at the actor's scale
             (multiply the shift by size_c / size_a for the character).
         target_actor_m: c_r, the target brought to the actor's size (eq. 1).
+        proven: the bound proved this the optimum of eq. 6 (always for the exhaustive
+            search; False when the clustered walk's budget ended it first).
     """
 
     clip: str
@@ -71,6 +73,7 @@ class SearchResult:
     align_yaw_rad: float
     align_translation_m: tuple[float, float, float]
     target_actor_m: tuple[float, float, float]
+    proven: bool = True
 
     def to_dict(self, search_ms: float | None = None) -> dict[str, Any]:
         """The CLI's JSON keys; the caller times the search (the core has no clock)."""
@@ -88,4 +91,5 @@ class SearchResult:
             "contact_frame": self.contact_frame,
             "align_yaw_rad": self.align_yaw_rad,
             "align_translation_m": list(self.align_translation_m),
+            "proven": self.proven,
         }
