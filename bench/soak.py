@@ -20,10 +20,11 @@ from __future__ import annotations
 
 import asyncio
 import json
-import multiprocessing
 import os
 import socket
 import struct
+import subprocess
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -60,7 +61,7 @@ class Load:
     warmup_s: float = 3.0
 
 
-# -- the flood (its own process: the sender must not share the measuring loop) --------
+# -- the flood (its own process, `python -m bench.soak flood PORT PPS SECONDS`) ----------
 
 
 def _message(address: str, *args: Any) -> bytes:
@@ -87,8 +88,8 @@ def junk_packets() -> dict[str, bytes]:
     }
 
 
-def _flood(port: int, pps: float, seconds: float, out: Any) -> None:
-    """Send ``pps`` datagrams a second for ``seconds``; put (valid, junk) counts on ``out``."""
+def flood(port: int, pps: float, seconds: float) -> tuple[int, int]:
+    """Send ``pps`` datagrams a second for ``seconds``; returns (valid, junk) counts."""
     junk = list(junk_packets().values())
     head = _message("/tracker/head/pose", *HEAD_M, 0.0, 0.0, 0.0, 1.0)
     cycle = [head if i % 10 == 0 else junk[i % len(junk)] for i in range(100)]
@@ -104,7 +105,7 @@ def _flood(port: int, pps: float, seconds: float, out: Any) -> None:
             sent += 1
         time.sleep(0.002)
     sock.close()
-    out.put((valid, sent - valid))
+    return valid, sent - valid
 
 
 def udp_drops(port: int) -> int | None:
@@ -244,13 +245,17 @@ async def _load(live: Remote, load: Load) -> Tally:
 # -- the run and its report -------------------------------------------------------------
 
 
-def _start_flood(live: Remote, load: Load) -> tuple[Any, Any]:
-    ctx = multiprocessing.get_context("spawn")
-    out = ctx.Queue()
+def _start_flood(live: Remote, load: Load) -> subprocess.Popen[str]:
     duration = load.warmup_s + load.seconds
-    proc = ctx.Process(target=_flood, args=(live.osc_port, load.flood_pps, duration, out))
-    proc.start()
-    return proc, out
+    cmd = [sys.executable, "-m", "bench.soak", "flood", str(live.osc_port)]
+    cmd += [str(load.flood_pps), str(duration)]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
+
+
+def _flood_counts(proc: subprocess.Popen[str]) -> tuple[int, int]:
+    out, _ = proc.communicate(timeout=30)
+    valid, junk = json.loads(out)
+    return int(valid), int(junk)
 
 
 def measure(load: Load) -> dict[str, Any]:
@@ -263,10 +268,9 @@ def measure(load: Load) -> dict[str, Any]:
             time.sleep(load.idle_s)
             idle = http.get("/api/health", params={"window_s": load.idle_s}).json()
             drops_before = udp_drops(live.osc_port)
-            flood, out = _start_flood(live, load)
+            flood = _start_flood(live, load)
             tally = asyncio.run(_load(live, load))
-            valid, junk = out.get(timeout=30)
-            flood.join(10)
+            valid, junk = _flood_counts(flood)
             time.sleep(0.5)  # the last datagrams read
             final = http.get("/api/health", params={"window_s": min(60.0, load.seconds)}).json()
             drops_after = udp_drops(live.osc_port)
@@ -424,3 +428,7 @@ def main(as_json: bool, load: Load) -> int:
     r = run(load)
     print(json.dumps(r, indent=2) if as_json else table(r))
     return 0
+
+
+if __name__ == "__main__" and sys.argv[1:2] == ["flood"]:
+    print(json.dumps(flood(int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]))))

@@ -30,7 +30,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 import clients
 from server.output import sockets
-from server.output.limits import BodyLimit, TooLargeError
+from server.output.limits import BodyLimit, StreamBuffers, TooLargeError
 from server.output.security import SameOrigin, bearer_ok, recorder
 
 if TYPE_CHECKING:
@@ -87,7 +87,8 @@ def create_app(server: Server) -> FastAPI:
     app = FastAPI(title="Sparring", version="0.1.0", lifespan=lifespan)
     record = recorder(server.rejects)
     app.add_middleware(BodyLimit, max_bytes=server.cfg.max_body_bytes, on_reject=record)
-    app.add_middleware(SameOrigin, on_reject=record)  # outermost: refused before anything
+    app.add_middleware(SameOrigin, on_reject=record)  # refused before anything else
+    app.add_middleware(StreamBuffers)  # outermost: it needs uvicorn's own send
     _count_errors(app, record)
 
     def supervisor(authorization: str | None = Header(default=None)) -> None:

@@ -2,7 +2,9 @@
 
 Viewers: hello, then texts and the newest frame from their slot; anything a viewer
 sends is read (so keep-alive pongs still get through), discarded and counted, and a
-viewer that keeps sending faster than ``ws_rate_hz`` is closed (1008).
+viewer that keeps sending faster than ``ws_rate_hz`` is closed (1008). A viewer whose
+socket takes nothing for ``limits.STALLED_AFTER_S`` is dropped and its connection
+aborted (``limits.StreamBuffers``).
 
 Supervisors: events as they happen, the state ten times a second, and one reply per
 message received: ``auth``, ``answer`` (accepted, or refused with a reason) or
@@ -15,13 +17,13 @@ import asyncio
 import contextlib
 import json
 import logging
-from collections.abc import Iterable, Mapping
+from collections.abc import Awaitable, Iterable, Mapping
 from typing import TYPE_CHECKING, Any
 
 from fastapi import WebSocket, WebSocketDisconnect
 
 from server.behaviour.world import ORDERS
-from server.output.limits import TokenBucket
+from server.output.limits import STALLED_AFTER_S, StalledError, TokenBucket
 from server.output.security import bearer_ok, token_matches
 from server.output.stream import ClientSlot, TooSlowError
 
@@ -64,27 +66,38 @@ async def serve_stream(server: Server, ws: WebSocket) -> None:
         for t in finished:
             if t.exception() is not None:
                 logger.error("stream client %s failed: %r", slot.name, t.exception())
-        flooded = any(t.exception() is None and t.result() == "flood" for t in finished)
+        ends = {t.result() for t in finished if t.exception() is None}
     finally:
         for t in tasks:
             t.cancel()
         server.stream.remove(slot)
-    if flooded:
+    if "stalled" in ends:
+        server.rejects.reject("viewer", "stalled")
+        raise StalledError(f"{slot.name} took nothing for {STALLED_AFTER_S:g} s")
+    if "flood" in ends:
         await _close_quietly(ws, 1008, "viewers are read-only")
 
 
 async def _push_stream(server: Server, ws: WebSocket, slot: ClientSlot) -> str:
+    """Send the slot's contents as they come; "stalled" if one send cannot finish."""
     try:
-        await ws.send_text(server.hello_json())
+        await _within(ws.send_text(server.hello_json()))
         while True:
             texts, frame = await slot.take()
             for text in texts:
-                await ws.send_text(text)
+                await _within(ws.send_text(text))
             if frame is not None:
-                await ws.send_bytes(frame)
+                await _within(ws.send_bytes(frame))
+    except TimeoutError:
+        return "stalled"
     except (WebSocketDisconnect, TooSlowError, RuntimeError, OSError) as exc:
         logger.info("stream client %s left: %s", slot.name, exc)
     return "left"
+
+
+async def _within(send: Awaitable[None]) -> None:
+    """A send that waits for the peer's socket at most ``STALLED_AFTER_S``."""
+    await asyncio.wait_for(send, STALLED_AFTER_S)
 
 
 async def _ignore_viewer(server: Server, ws: WebSocket) -> str:
