@@ -19,7 +19,7 @@ from server.behaviour import locomotion
 from server.behaviour.clips import ClipLibrary, anchored, on_character, root_travel_m
 from server.behaviour.strike import StrikePlan
 from server.behaviour.tracking import HeadState
-from server.motion import quat, sampling
+from server.motion import kinematics, quat, sampling
 from server.motion.characters import Character
 from server.motion.motion import Motion
 
@@ -209,6 +209,14 @@ class Fighter:
         return quat.apply(
             quat.inv(quat.yaw_rotation(self.yaw_rad)), np.asarray(point_m) - self.root_m
         )
+
+    def joint_world(self, joint: str, now_s: float) -> NDArray[np.float64]:
+        """``(3,)`` world position of ``joint`` in the pose shown now, metres."""
+        root, lrot = self.pose(now_s)
+        skel = self.character.skeleton
+        lpos = skel.offsets_m.copy()
+        lpos[0] = root
+        return np.asarray(kinematics.forward(skel, lrot, lpos)[1][skel.index(joint)])
 
     def pose_root(self, now_s: float) -> sampling.Pose:
         """The pose last shown (or now), in this fighter's root frame."""

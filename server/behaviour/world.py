@@ -20,25 +20,18 @@ from numpy.typing import NDArray
 
 from protocol import frame as wire
 from protocol.messages import Event
-from server.behaviour import locomotion
+from server.behaviour import locomotion, views
 from server.behaviour.clips import ClipLibrary
 from server.behaviour.fighter import Fighter, State
 from server.behaviour.strike import Planner, StrikePlan
 from server.behaviour.tracking import HeadTracker
 from server.config import Config
 from server.input.samples import MarkersSample, PoseSample
-from server.motion import kinematics, quat
+from server.motion import quat
 from server.motion.characters import Character
 
 HIT_RADIUS_M = 0.12  # the strike point within this of the real head at contact: a hit
 ORDERS = ("kick-left", "kick-right", "punch-left", "punch-right")
-_STATE_CODE = {
-    State.GUARD: wire.FighterState.GUARD,
-    State.MOVING: wire.FighterState.MOVING,
-    State.STRIKING: wire.FighterState.STRIKING,
-    State.RETRACTING: wire.FighterState.RETRACTING,
-    State.HOLDING: wire.FighterState.HOLDING,
-}
 Submit = Callable[[Callable[[], StrikePlan]], "Future[StrikePlan]"]
 
 
@@ -151,6 +144,10 @@ class World:
         character, pose, order = fighter.character, fighter.pose_root(now_s), pending.order
         pending.future = self.submit(lambda: self.planner.plan(order, target_root, pose, character))
         pending.planned_s = now_s
+
+    def preparing(self, fighter_id: int) -> bool:
+        """Whether an order for this fighter is accepted but its strike not started yet."""
+        return fighter_id in self._pending
 
     def _fighter_id(self, fighter_id: int | None) -> int:
         return next(iter(self.fighters)) if fighter_id is None else fighter_id
@@ -287,7 +284,7 @@ class World:
             return
         plan = fighter.playing.plan
         assert plan is not None and target is not None
-        point = self._joint_world(fighter, plan.effector_joint, now_s)
+        point = fighter.joint_world(plan.effector_joint, now_s)
         error = float(np.linalg.norm(point - target))
         head = self.tracker.pos_m
         head_error = float(np.linalg.norm(point - head)) if head is not None else None
@@ -320,67 +317,9 @@ class World:
             )
         )
 
-    def _joint_world(self, fighter: Fighter, joint: str, now_s: float) -> NDArray[np.float64]:
-        root, lrot = fighter.pose(now_s)
-        skel = fighter.character.skeleton
-        lpos = skel.offsets_m.copy()
-        lpos[0] = root
-        _, gpos = kinematics.forward(skel, lrot, lpos)
-        return np.asarray(gpos[skel.index(joint)])
-
     def _frame(self, now_s: float) -> wire.Frame:
-        head = self.tracker.state(now_s)
-        fighters = tuple(
-            wire.FighterFrame(fid, _STATE_CODE[f.state], f.generation, *f.pose(now_s))
-            for fid, f in self.fighters.items()
-        )
-        return wire.Frame(
-            self.frame_id,
-            now_s,
-            tracking=wire.TrackingStatus.OK if head.tracking == "ok" else wire.TrackingStatus.LOST,
-            head_valid=head.pos_m is not None,
-            head_position_m=head.pos_m if head.pos_m is not None else np.zeros(3),
-            head_rotation=head.quat if head.quat is not None else quat.identity(),
-            target_valid=self.target_m is not None,
-            target_position_m=self.target_m if self.target_m is not None else np.zeros(3),
-            fighters=fighters,
-        )
-
-    # -- state -------------------------------------------------------------------
+        return views.frame(self, now_s)
 
     def snapshot(self, now_s: float) -> dict[str, Any]:
         """The state as ``GET /api/state`` shows it (JSON-ready)."""
-        head = self.tracker.state(now_s)
-
-        def vec(v: NDArray[np.float64] | None) -> list[float] | None:
-            return None if v is None else [float(x) for x in v]
-
-        fighters = []
-        for fid, f in self.fighters.items():
-            distance = None
-            if head.pos_m is not None:
-                distance = float(np.hypot(*(head.pos_m - f.root_m)[[0, 2]]))
-            fighters.append(
-                {
-                    "id": fid,
-                    "state": f.state.value,
-                    "character": f.character.name,
-                    "generation": f.generation,
-                    "root_m": vec(f.root_m),
-                    "yaw_rad": f.yaw_rad,
-                    "distance_m": distance,
-                    "height_m": f.character.height_m,
-                    "preparing": fid in self._pending,
-                }
-            )
-        return {
-            "server_time_s": now_s,
-            "frame_id": self.frame_id,
-            "tracking": head.tracking,
-            "head_m": vec(head.pos_m),
-            "target_m": vec(self.target_m),
-            "fighters": fighters,
-            "last_strike": self.last_strike,
-            "characters": sorted(self.characters),
-            "tracker_rejects": dict(self.tracker.rejected),
-        }
+        return views.snapshot(self, now_s)

@@ -111,28 +111,35 @@ def _parse_channels(tok: _Tokens) -> tuple[str, ...]:
     return names
 
 
-def _parse_joint(tok: _Tokens, h: _Hierarchy, parent: int) -> None:
+def _open_joint(tok: _Tokens, h: _Hierarchy, parent: int) -> int:
+    """Read a joint's name, OFFSET and CHANNELS; returns its index."""
     name, line = tok.next("a joint name")
     if name in h.names:
         raise BvhError(tok.source, line, f"joint name {name!r} used twice")
     if len(h.names) >= MAX_JOINTS:
         raise BvhError(tok.source, line, f"more than {MAX_JOINTS} joints")
-    index = len(h.names)
     h.names.append(name)
     h.parents.append(parent)
     tok.expect("{")
     h.offsets.append(_parse_offset(tok))
     h.channels.append(_parse_channels(tok))
-    while True:
+    return len(h.names) - 1
+
+
+def _parse_joints(tok: _Tokens, h: _Hierarchy) -> None:
+    """The ROOT joint and everything under it, with an explicit stack: a chain as deep as
+    ``MAX_JOINTS`` must not reach Python's recursion limit."""
+    open_joints = [_open_joint(tok, h, -1)]
+    while open_joints:
         word, line = tok.next("JOINT, End Site or '}'")
         if word == "}":
-            return
-        if word == "JOINT":
-            _parse_joint(tok, h, index)
+            open_joints.pop()
+        elif word == "JOINT":
+            open_joints.append(_open_joint(tok, h, open_joints[-1]))
         elif word == "End":
             tok.expect("Site")
             tok.expect("{")
-            h.end_parents.append(index)
+            h.end_parents.append(open_joints[-1])
             h.end_offsets.append(_parse_offset(tok))
             tok.expect("}")
         else:
@@ -144,7 +151,7 @@ def _parse_hierarchy(lines: list[str], source: str) -> Skeleton:
     tok.expect("HIERARCHY")
     tok.expect("ROOT")
     h = _Hierarchy()
-    _parse_joint(tok, h, -1)
+    _parse_joints(tok, h)
     if tok.pos < len(tok.items):
         word, line = tok.items[tok.pos]
         raise BvhError(source, line, f"unexpected {word!r} after the root joint (a second ROOT?)")

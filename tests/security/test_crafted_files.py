@@ -110,15 +110,13 @@ def test_the_reference_bvh_reads() -> None:
     assert motion.lrot.shape == (2, 2, 4)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=RecursionError,
-    reason="bvh._parse_joint recurses once per nesting level: a chain of ~1000 joints "
-    "(within MAX_JOINTS=1024) exceeds Python's recursion limit before the joint-count check",
-)
-def test_a_deep_chain_of_joints_is_a_bvh_error() -> None:
-    with pytest.raises(bvh.BvhError):
-        bvh.parse(_chain(bvh.MAX_JOINTS - 4))
+def test_a_deep_chain_of_joints_parses_and_a_deeper_one_is_a_bvh_error() -> None:
+    # The hierarchy is read with an explicit stack: depth is bounded by MAX_JOINTS only.
+    deep = bvh.parse(_chain(bvh.MAX_JOINTS - 4))
+    assert deep.skeleton.n_joints == bvh.MAX_JOINTS - 3
+    assert int(deep.skeleton.depth.max()) == bvh.MAX_JOINTS - 4
+    with pytest.raises(bvh.BvhError, match=f"more than {bvh.MAX_JOINTS} joints"):
+        bvh.parse(_chain(bvh.MAX_JOINTS + 10))
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
