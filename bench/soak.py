@@ -347,10 +347,12 @@ def _tick_report(
 
 
 def _stream_report(load: Load, tally: Tally, final: dict[str, Any]) -> dict[str, Any]:
+    """Per-viewer frame rates, and what the server's slots held (sampled every 5 s)."""
     fast = np.array(tally.frames[load.slow :], dtype=float) / (load.warmup_s + load.seconds)
     slow = np.array(tally.frames[: load.slow], dtype=float) / (load.warmup_s + load.seconds)
     queued = [h["stream_slots"]["texts_queued_max"] for h in tally.health if "stream_slots" in h]
     held = [h["stream_slots"]["frames_held"] for h in tally.health if "stream_slots" in h]
+    skipped = [h["stream_slots"]["frames_skipped"] for h in tally.health if "stream_slots" in h]
     return {
         "fast_viewer_frames_hz_min": float(fast.min()) if fast.size else None,
         "fast_viewer_frames_hz_p50": float(np.median(fast)) if fast.size else None,
@@ -360,7 +362,7 @@ def _stream_report(load: Load, tally: Tally, final: dict[str, Any]) -> dict[str,
         "frames_held_max": max(held, default=None),
         "frames_held_bound": load.viewers,
         "texts_queued_max": max(queued, default=None),
-        "frames_skipped_total": final.get("stream_slots", {}).get("frames_skipped"),
+        "frames_skipped_total": max(skipped, default=None),  # by the connected viewers' slots
     }
 
 
