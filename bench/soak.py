@@ -53,7 +53,7 @@ class Load:
     seconds: float = 60.0
     viewers: int = 20
     slow: int = 3
-    slow_hz: float = 5.0
+    slow_hz: float = 10.0  # messages a slow viewer reads a second (frames and texts)
     flood_pps: float = 5000.0
     order_period_s: float = 0.2
     rate_hz: float = 60.0
@@ -218,7 +218,9 @@ async def _watch(live: Remote, stop: asyncio.Event, tally: Tally, t0: float) -> 
             tally.rss.append((time.monotonic() - t0, rss_mib(live.process.pid)))
             if k % 5 == 4:
                 h = (await http.get("/api/health", params={"window_s": 5})).json()
-                tally.health.append({"t_s": time.monotonic() - t0, **h})
+                tally.health.append(
+                    {"t_s": time.monotonic() - t0, "load_1min": os.getloadavg()[0], **h}
+                )
             k += 1
             await asyncio.sleep(1.0)
 
@@ -343,6 +345,7 @@ def _tick_report(
         "ratio_p99_to_idle": p99 / idle_p99 if idle_p99 else None,
         "ratio_p50_to_baseline": (p50 / 1e3) / float(np.median(base)),
         "p99_ms_per_5s_window": [h["tick_late_p99_ms"] for h in tally.health],
+        "machine_load_1min_per_window": [round(h["load_1min"], 2) for h in tally.health],
     }
 
 
