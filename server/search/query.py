@@ -39,6 +39,7 @@ from server.search.align import Alignment, inverse_transform, transform
 from server.search.clips import ORDERS, parse_order
 from server.search.database import Database
 from server.search.result import SearchConfig, SearchResult
+from server.search.threads import one_blas_thread
 
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]
@@ -354,12 +355,13 @@ def search(
     o = parse_order(order)
     q = _check(posture, db, o)
     c_r = scale_target(target_m, db.actor_height_m, character_height_m)
-    w = _walk(db, q, o, c_r, config, box=True)
-    # no budget cut applies before a first eligible pose: an empty walk is exact
-    reachable = w.best.row >= 0
-    if not reachable:
-        w = _walk(db, q, o, c_r, config, box=False)
-    return _result(db, w.best, c_r, reachable, w.seen, w.pruned, w.exact)
+    with one_blas_thread:
+        w = _walk(db, q, o, c_r, config, box=True)
+        # no budget cut applies before a first eligible pose: an empty walk is exact
+        reachable = w.best.row >= 0
+        if not reachable:
+            w = _walk(db, q, o, c_r, config, box=False)
+        return _result(db, w.best, c_r, reachable, w.seen, w.pruned, w.exact)
 
 
 def search_exhaustive(
@@ -375,6 +377,7 @@ def search_exhaustive(
     span = ix.order_rows(o)
     ok = np.flatnonzero(_in_box6(ix.box6[span], c_r, config.box_margin_m)) + span.start
     reachable = bool(len(ok))
-    best = _evaluate(db, q, c_r, ok if reachable else span, config, _Best(), prune)
+    with one_blas_thread:
+        best = _evaluate(db, q, c_r, ok if reachable else span, config, _Best(), prune)
     n = span.stop - span.start
     return _result(db, best, c_r, reachable, n, n - len(ok))
