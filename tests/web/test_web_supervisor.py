@@ -62,15 +62,18 @@ def test_left_kick_key_starts_a_strike_seen_as_another_pose(
         "window.sparring.events.some(e => e.kind === 'strike_started' && e.order === 'kick-left')",
         timeout=10_000,
     )
-    highest = wait_until(
-        lambda: max(_feet(viewer)[0], 0) > guard_feet[0] + 0.25 and _feet(viewer),
-        5,
-        "the left foot up",
-    )
-    hold(viewer)
-    left, right = _feet(viewer)
+
+    def frozen_with_the_foot_up() -> tuple[float, float] | None:
+        # Software rendering draws a few frames a second: freeze one, then look at it.
+        hold(viewer)
+        left, right = _feet(viewer)
+        if left > guard_feet[0] + 0.2 and left > right + 0.2:
+            return left, right
+        viewer.evaluate("window.sparring.resume()")
+        return None
+
+    wait_until(frozen_with_the_foot_up, 5, "a drawn frame with the left foot up")
     during = body_mask(screenshot(viewer, "kick-left-during"))
-    assert left > guard_feet[0] + 0.2 and left > right + 0.2, (guard_feet, highest, (left, right))
     overlap = (before & during).sum() / max((before | during).sum(), 1)
     assert overlap < 0.75, f"the kicking body looks too much like the guard ({overlap:.2f} overlap)"
     viewer.evaluate("window.sparring.resume()")
