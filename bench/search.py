@@ -6,7 +6,10 @@ clustered cost is within 5 % of the exhaustive optimum). Queries: random current
 postures drawn from the library's start poses, random targets in the reach zone (a
 point of a random strike's hit path of the ordered limb, seen from that strike's start
 pose, jittered by 5 cm), orders in turn, the default character. The exhaustive search
-is timed on fewer queries at large sizes (it is the slow reference).
+is timed on fewer queries at large sizes (it is the slow reference). Also: the share
+of clustered answers its bound proved optimal, and the query-side cost of q_r itself
+(``features.posture``: forward kinematics, the adaptation representation, the drawing
+on the canonical body), which the planner pays once per order outside the search.
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ class Settings:
     factors: tuple[int, ...] = (1, 10, 100, 1000)
     queries: int = 400
     exhaustive_queries: int = 400
-    exhaustive_queries_large: int = 60
+    exhaustive_queries_large: int = 200
     character_height_m: float = 1.80
     seed: int = 0
 
@@ -80,7 +83,14 @@ def measure(db: Database, s: Settings, n_exhaustive: int) -> dict[str, Any]:
     h = s.character_height_m
     for q in qs[:3]:  # warm-up: caches, BLAS threads
         query.search(db, q.order, q.target_m, q.posture, h)
-    t_c, c_c = _timed(lambda q: query.search(db, q.order, q.target_m, q.posture, h), qs)
+    proven: list[bool] = []
+
+    def clustered(q: Query) -> query.SearchResult:
+        r = query.search(db, q.order, q.target_m, q.posture, h)
+        proven.append(r.proven)
+        return r
+
+    t_c, c_c = _timed(clustered, qs)
     sub = qs[:n_exhaustive]
     t_e, c_e = _timed(lambda q: query.search_exhaustive(db, q.order, q.target_m, q.posture, h), sub)
     gap = np.array(c_c[: len(sub)]) / np.maximum(np.array(c_e), 1e-12) - 1.0
@@ -89,8 +99,26 @@ def measure(db: Database, s: Settings, n_exhaustive: int) -> dict[str, Any]:
         "clustered": stats.summary(t_c, "ms"), "exhaustive": stats.summary(t_e, "ms"),
         "speedup_p50": float(np.median(t_e) / np.median(t_c)),
         "within_5pc": float(np.mean(gap <= 0.05 + 1e-9)), "gap_p50": float(np.median(gap)),
-        "gap_max": float(gap.max()),
+        "gap_max": float(gap.max()), "proven": float(np.mean(proven)),
     }  # fmt: skip
+
+
+def posture_timing(n: int = 200) -> dict[str, float]:
+    """Time of ``features.posture`` for the guard's frames on the default character."""
+    from server.library import catalog
+    from server.motion import characters
+
+    char = characters.library()[characters.DEFAULT_CHARACTER]
+    m = catalog.load_motion("guard")
+    lpos = np.broadcast_to(char.skeleton.offsets_m, m.lpos_m.shape).copy()
+    lpos[:, 0] = m.lpos_m[:, 0]
+    times = np.empty(n)
+    for i in range(n):
+        f = i % m.n_frames
+        t0 = time.perf_counter()
+        features.posture(char.skeleton, m.lrot[f], lpos[f], char.height_m)
+        times[i] = time.perf_counter() - t0
+    return stats.summary(times, "ms")
 
 
 def run(base: Sequence[ClipFeatures], actor_height_m: float, s: Settings = Settings(),
@@ -110,6 +138,7 @@ def run(base: Sequence[ClipFeatures], actor_height_m: float, s: Settings = Setti
             log(f"{f}x done in {time.perf_counter() - t0:.1f} s")
     return {
         "benchmark": "search", "paper_s": PAPER_S, "targets": TARGETS, "sizes": sizes,
+        "posture": posture_timing(),
         "baseline": stats.summary(stats.baseline_s(), "ms"), "machine": stats.machine(),
         "total_s": time.perf_counter() - t_run,
     }  # fmt: skip
@@ -120,15 +149,19 @@ def table(result: dict[str, Any]) -> str:
     head = (
         f"{'library':>8} {'poses':>8} {'clust p50':>10} {'p99 ms':>8} {'exh p50':>9} {'p99 ms':>8} "
     )
-    head += f"{'speed-up':>8} {'<=5%':>6} {'build s':>8}"
+    head += f"{'speed-up':>8} {'<=5%':>6} {'proven':>6} {'build s':>8}"
     lines = [head]
     for name, r in result["sizes"].items():
         c, e = r["clustered"], r["exhaustive"]
         lines.append(
             f"{name:>8} {r['poses']:>8} {c['p50_ms']:>10.3f} {c['p99_ms']:>8.3f} "
             f"{e['p50_ms']:>9.3f} {e['p99_ms']:>8.3f} {r['speedup_p50']:>8.1f} "
-            f"{r['within_5pc']:>6.1%} {r['build_s']:>8.1f}"
+            f"{r['within_5pc']:>6.1%} {r.get('proven', 1.0):>6.1%} {r['build_s']:>8.1f}"
         )
+    if "posture" in result:
+        p = result["posture"]
+        lines.append(f"q_r (features.posture, once per order): p50 {p['p50_ms']:.3f} ms, "
+                     f"p99 {p['p99_ms']:.3f} ms")  # fmt: skip
     lines.append(f"paper (Pentium 4, 16 clips): {result['paper_s'] * 1e3:.0f} ms per search; "
                  f"run took {result['total_s']:.0f} s")  # fmt: skip
     return "\n".join(lines)

@@ -121,7 +121,7 @@ def build(
         progress,
     )
     log.info("built %d clips, %d poses, %d clusters", len(clips), len(flat), len(centres))
-    return Database(
+    db = Database(
         actor_height_m=float(actor_height_m),
         clips=tuple(
             ClipInfo(c.name, c.kind, c.side, c.strike_joint, c.contact_frame) for c in clips
@@ -135,3 +135,5 @@ def build(
         similar=links,
         **arrays,  # type: ignore[arg-type]
     )
+    _ = db.index  # the query layout now, not on the first query
+    return db

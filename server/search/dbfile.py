@@ -78,6 +78,8 @@ def load(path: str | Path) -> Database:
         ) from None
     try:
         clips = tuple(ClipInfo(**c) for c in doc["clips"])
-        return Database(actor_height_m=float(doc["actor_height_m"]), clips=clips, **arrays)
-    except (KeyError, TypeError, ValueError) as exc:
+        db = Database(actor_height_m=float(doc["actor_height_m"]), clips=clips, **arrays)
+        _ = db.index  # the query layout at load (``sparring serve`` start), not mid-fight
+        return db
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
         raise DatabaseError(f"{path}: inconsistent database ({exc})") from None

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from server.search import align, bank, build, features
+from server.search import align, bank, build, features, threads
 from server.search.clips import ORDERS
 from server.search.database import Database
 
@@ -143,6 +143,7 @@ def build_index(db: Database) -> SearchIndex:
     radius = _per_group(dist, gptr, 0.0, np.maximum)
     box = db.pose_box_m[pose]
     clip = db.pose_clip[pose].astype(np.int64)
+    threads.warm()  # the first query should not pay the BLAS library scan
     row_of_pose = np.full(db.n_poses, -1, dtype=np.int64)
     row_of_pose[pose] = np.arange(len(pose))
     return SearchIndex(

@@ -1,17 +1,23 @@
 """The search (paper 3.2.3, figure 5) and its exhaustive reference.
 
-Clustered, figure 5 with a bound: the centroids ranked by Kovar distance to q_r ->
-their leaves of the ordered strike (one (order, cluster) group at a time) -> drop
-poses whose strike box lacks c_r -> minimise eq. 6, ``d = w_q d_q + w_c d_c``, then
-follow the best pose's ``similar`` links. The paper stops after the nearest cluster;
-that misses optima whose target distance outweighs a farther posture. Here each group
-carries an exact lower bound of its cost, ``w_q * max(0, D(q_r, centroid) - radius)``
-(``index``: Kovar's distance is a metric), groups whose union box lacks c_r are
-dropped whole, and the walk goes nearest bound first until the next bound reaches the
-best cost found: the answer is then exact. A budget (``SearchConfig.max_poses``) stops
-it earlier, after which the answer may be near-optimal only (the benchmark measures
-how near). Exhaustive: the same cost and the same eligibility (order filter, box
-rule) over every pose of every clip, no clusters, no links.
+Clustered, figure 5 with bounds: q_r against every centroid (Kovar distance) -> the
+leaves of the ordered strike, one (order, cluster) group at a time -> drop poses
+whose strike box lacks c_r -> minimise eq. 6, ``d = w_q d_q + w_c d_c`` -> the best
+pose's ``similar`` links. The paper searches the nearest cluster only; that misses
+optima whose target distance outweighs a farther posture (the colleague's first
+version: 85 % within 5 % at 1000x). Here each group carries an exact lower bound of
+its cost (``_group_bounds``: a posture term from the group's radius, Kovar's
+distance being a metric, and a target term from the group's paths in the cluster's
+common frame), groups whose union box lacks c_r are dropped whole, and the walk
+takes the likeliest groups first until every remaining bound reaches the best cost
+found: the answer is then exact (``SearchResult.proven``). A budget
+(``SearchConfig.max_poses``) may stop it earlier; the best leaf's ``similar`` links
+are then followed across the cluster boundaries the walk did not cross, and the
+answer is near-optimal only (the benchmark measures how near). An order with no
+more leaves than the first batch is evaluated in one batch, as the walk would.
+
+Exhaustive: the same cost and the same eligibility (order filter, box rule) over
+every pose of every clip, no clusters, no links; exact.
 
 Costs are metres at the actor's scale: ``d_q`` is the weighted RMS distance between
 the aligned posture clouds, ``d_c`` the least distance from the aligned strike path
@@ -19,8 +25,9 @@ the aligned posture clouds, ``d_c`` the least distance from the aligned strike p
 shift that matches the start pose to the current posture, so d_c is where the
 strike would really pass once played from there.
 
-Both evaluate their candidates best posture first and stop when ``w_q d_q`` alone
-exceeds the best total: exact, since ``d_c >= 0``.
+Both evaluate a batch's candidates by their own exact bound (``w_q d_q`` plus the
+distance from c_r to the pose's path box) and read the paths only while that bound
+is under the best total.
 
 Frames: the target and the posture are in the fighter's root frame (``features``:
 origin on the floor under the pelvis, +Z where the fighter faces); each pose's box

@@ -22,7 +22,7 @@ class SearchConfig:
 
     w_q: float = 1.0
     w_c: float = 1.0
-    min_candidates: int = 256
+    min_candidates: int = 1024
     max_clusters: int = 100_000
     max_poses: int = 4096
     box_margin_m: float = 0.0

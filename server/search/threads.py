@@ -28,6 +28,11 @@ def _controller() -> ThreadpoolController:
     return ThreadpoolController()  # scans the loaded libraries: once
 
 
+def warm() -> None:
+    """Find the BLAS libraries now (a few ms) rather than in the first query."""
+    _controller()
+
+
 class _OneBlasThread:
     def __init__(self) -> None:
         self._lock = threading.Lock()
