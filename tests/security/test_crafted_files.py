@@ -208,6 +208,10 @@ BAD_DB: dict[str, tuple[Craft, str]] = {
         "Object arrays cannot be loaded",
     ),
     "misshapen array": (lambda g: {"weights": _npy(np.ones(3))}, "inconsistent database"),
+    "indices past the poses": (
+        lambda g: {"group_leaves": _npy(np.load(g)["group_leaves"] + 10**6)},
+        "inconsistent database",
+    ),
     "array shorter than declared": (
         lambda g: {"poses": _lying_npy((10**8, 3))},
         "not a readable database file",
@@ -283,15 +287,13 @@ def test_an_array_declaring_an_absurd_shape_is_a_database_error(
 
 @pytest.mark.xfail(
     strict=True,
-    reason="Database.__post_init__ checks shapes only: index arrays pointing past the poses "
-    "(group_leaves, pose_clip), an infinite actor height or NaN poses load, and fail later in "
-    "a search instead of at load",
+    reason="Database.__post_init__ checks shapes and the query index its indices, not values: "
+    "an infinite actor height or NaN poses load, and poison every later search",
 )
-@pytest.mark.parametrize("what", ["leaves out of range", "infinite height", "nan poses"])
+@pytest.mark.parametrize("what", ["infinite height", "nan poses"])
 def test_crafted_contents_are_refused_at_load(what: str, good_db: Path, tmp_path: Path) -> None:
     with np.load(good_db) as z:
         members = {
-            "leaves out of range": {"group_leaves": _npy(z["group_leaves"] + 10**6)},
             "infinite height": {
                 "header": _json_npy({**_header(good_db), "actor_height_m": float("inf")})
             },
