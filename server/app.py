@@ -295,8 +295,10 @@ async def run(
         port=cfg.http_port,
         log_level="warning",
         ws="websockets-sansio",
+        ws_max_size=cfg.max_body_bytes,  # a WebSocket message is refused past it, not buffered
         lifespan="on",
         access_log=False,
+        timeout_graceful_shutdown=5,  # a client that stops reading cannot hold the shutdown
     )
     web = uvicorn.Server(config)
     serving = asyncio.create_task(web.serve())
