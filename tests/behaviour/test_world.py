@@ -190,3 +190,19 @@ def test_a_capture_database_drives_the_fighter_like_the_built_in_one(tmp_path: o
     contacts = [e for e in out if getattr(e, "kind", None) == "contact"]
     assert [e.extra["clip"].startswith("Male2_") for e in started] == [True, True]
     assert len(contacts) == 2 and all(c.error_m < 0.01 for c in contacts), contacts
+
+
+def test_the_target_can_be_the_centroid_of_the_head_markers() -> None:
+    from server.input.samples import MarkersSample
+
+    w = make_world(tracking={"target_from": "markers"})
+    settle(w, still((0.0, 1.6, 0.0)))
+    markers = np.array([[0.05, 1.62, 0.0], [-0.05, 1.62, 0.0], [0.0, 1.70, 0.04]])
+    w.offer_markers(MarkersSample(6.0, markers, np.arange(3), np.ones(3), "dtrack"))
+    answer = w.order("punch-left", 6.0)
+    assert answer.accepted
+    np.testing.assert_allclose(w.target_m, markers.mean(axis=0))  # not the head body's position
+    # Markers gone stale: no target, the order is refused.
+    run(w, still((0.0, 1.6, 0.0)), 6.0, 8.5)
+    late = w.order("punch-left", 8.5)
+    assert not late.accepted and "no target" in (late.reason or "")
