@@ -56,9 +56,12 @@ class Database:
             (``clips.HIT_TAIL_FRAMES`` after contact), capture coordinates, metres,
             padded with far points.
         pose_clip, pose_frame: ``(N,)`` which clip and frame each pose is.
-        pose_root: ``(N, 3)`` root frame (yaw_rad, x_m, z_m) in the capture coordinates.
+        pose_root: ``(N, 3)`` root frame (yaw_rad, x_m, z_m) in the capture coordinates:
+            the floor under the pelvis, +Z the clip's facing (``features``: built-in
+            clips authored +Z, captures estimated), not the pelvis heading.
         pose_box_m: ``(N, 2, 3)`` box of the path from this frame on, in this root frame.
-        poses: ``(N, P, 3)`` normalised posture clouds in their root frames.
+        poses: ``(N, P, 3)`` posture clouds from the adaptation representation drawn on
+            the canonical unit-height body (``features``), in their root frames.
         weights: ``(P,)`` Kovar point weights (sum 1).
         centroids: ``(K, P, 3)`` cluster centroids (aligned clouds, normalised).
         group_ptr: ``(K * O + 1,)`` CSR offsets: leaves of cluster g, order o are
