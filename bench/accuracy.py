@@ -14,7 +14,9 @@ Each target goes through three pipelines:
   makes the same choice, the adapted row is reused, as ``offline.run`` is
   deterministic);
 - ``naive``: the clip the eq.-1 search chose, its joint angles and root path copied
-  onto the character (no representation, no constraint solving).
+  onto the character (no representation, no constraint solving); its error is the
+  strike point's closest approach to the target over the strike (not only at the
+  annotated contact), a lower bound of its miss.
 
 Figures per target: strike-point error at contact (forward kinematics of the motion
 produced, not the solver's own residual), support-foot drift (largest horizontal
@@ -27,6 +29,7 @@ envelope independent of the solver, so "reachable targets hit" is not circular.
 from __future__ import annotations
 
 import itertools
+import multiprocessing
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -36,7 +39,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from server.adapt import body as bd
+from server.adapt import decode as dc
 from server.adapt import offline
+from server.adapt import representation as rp
 from server.behaviour import locomotion
 from server.library import catalog
 from server.motion import characters, humanoid, kinematics, quat
@@ -49,7 +54,7 @@ F64 = NDArray[np.float64]
 VARIANTS = ("adapted", "no_eq1", "naive")
 HIT_M = 0.01
 REACH_SHARE = 1.0  # the stretched limb from where it is in guard, without the trunk
-FIELDS = ("error_m", "drift_m", "jerk", "jerk_source", "d_c_m")
+FIELDS = ("error_m", "drift_m", "jerk", "jerk_source", "d_c_m", "raw_miss_m", "differs")
 
 
 @dataclass(frozen=True)
@@ -154,6 +159,17 @@ def _pipeline(ch: characters.Character, order: str, target: F64, res: query.Sear
     return row, out.support
 
 
+def _scaled_miss(ch: characters.Character, order: str, target: F64, res: query.SearchResult
+                 ) -> float:  # fmt: skip
+    """The chosen clip scaled onto the character by the representation (eq. 7, no foot
+    planting, no constraint solving): its strike point's closest approach to the target."""
+    clip = _clip(res.clip).moved(res.align_yaw_rad, np.asarray(res.align_translation_m))
+    rep = rp.encode(clip.gpos_m[res.start_frame :], clip.grot[res.start_frame :], clip.body)
+    g = dc.decode(rep, bd.body_of(ch.skeleton)).gpos_m
+    eff = ch.skeleton.index(ch.strike_joint(order))
+    return float(np.linalg.norm(g[:, eff] - target, axis=-1).min())
+
+
 def _naive(ch: characters.Character, order: str, target: F64, res: query.SearchResult,
            support: int) -> dict[str, float]:  # fmt: skip
     """The chosen clip's joint angles and root path on the character, aligned as searched."""
@@ -167,7 +183,9 @@ def _naive(ch: characters.Character, order: str, target: F64, res: query.SearchR
     strike = g[res.start_frame :]
     src = _clip(res.clip).gpos_m[res.start_frame :]
     return {
-        "error_m": float(np.linalg.norm(g[res.contact_frame, eff] - target)),
+        # closest approach from the start frame on, not only at the annotated contact:
+        # the benefit of the doubt (a naive player would at least time the hit right)
+        "error_m": float(np.linalg.norm(strike[:, eff] - target, axis=-1).min()),
         "drift_m": _drift(strike, support),
         "jerk": _mean_jerk(strike, m.frame_time_s),
         "jerk_source": _mean_jerk(src, m.frame_time_s),
@@ -190,10 +208,16 @@ def evaluate(name: str, order: str, grid: Grid) -> dict[str, Any]:
         res = query.search(_db(), order, t, posture, ch.height_m)
         res1 = query.search(_db(), order, t, posture, _db().actor_height_m)
         row, support = _pipeline(ch, order, t, res)
-        rows = {"adapted": row, "naive": _naive(ch, order, t, res, support)}
+        naive = _naive(ch, order, t, res, support)
+        base = {"raw_miss_m": _scaled_miss(ch, order, t, res), "differs": 0.0}
+        rows = {"adapted": row | base, "naive": naive | base}
         # deterministic: the same choice gives the same motion, only d_c differs
-        same = _same_choice(res, res1)
-        rows["no_eq1"] = row | {"d_c_m": res1.d_c} if same else _pipeline(ch, order, t, res1)[0]
+        if _same_choice(res, res1):
+            rows["no_eq1"] = rows["adapted"] | {"d_c_m": res1.d_c}
+        else:
+            row1, _ = _pipeline(ch, order, t, res1)
+            miss = _scaled_miss(ch, order, t, res1)
+            rows["no_eq1"] = row1 | {"raw_miss_m": miss, "differs": 1.0}
         clips["adapted"].append(res.clip)
         clips["no_eq1"].append(res1.clip)
         for v, r in rows.items():
@@ -203,7 +227,7 @@ def evaluate(name: str, order: str, grid: Grid) -> dict[str, Any]:
         "character": name, "order": order, "height_m": ch.height_m,
         "limb_length_m": length, "reach": reach.tolist(),
         "targets_m": np.round(targets, 4).tolist(), "clips": clips,
-        "variants": {v: {f: np.round(a, 6).tolist() for f, a in d.items()}
+        "variants": {v: {f: np.round(a, 5).tolist() for f, a in d.items()}
                      for v, d in out.items()},
     }  # fmt: skip
 
@@ -213,14 +237,18 @@ def _job(args: tuple[str, str, Grid]) -> dict[str, Any]:
 
 
 def summarise(cells: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Pooled figures per variant (and per character for ``adapted``)."""
+    """Pooled figures per variant. ``raw_miss``: the chosen clip scaled onto the
+    character, before foot planting and solving (``_scaled_miss``; the naive row shows
+    the eq.-1 choice's); ``choice_differs``: share of
+    targets where the search without eq. 1 picked another clip, start or alignment."""
     out: dict[str, Any] = {}
+    reach = np.concatenate([np.ravel(c["reach"]) for c in cells]).astype(bool)
     for v in VARIANTS:
-        err = np.concatenate([np.ravel(c["variants"][v]["error_m"]) for c in cells])
-        reach = np.concatenate([np.ravel(c["reach"]) for c in cells]).astype(bool)
-        drift = np.concatenate([np.ravel(c["variants"][v]["drift_m"]) for c in cells])
-        jerk = np.concatenate([np.ravel(c["variants"][v]["jerk"]) for c in cells])
-        src = np.concatenate([np.ravel(c["variants"][v]["jerk_source"]) for c in cells])
+
+        def pool(f: str, v: str = v) -> F64:
+            return np.concatenate([np.ravel(c["variants"][v][f]) for c in cells])
+
+        err, drift, jerk, src = pool("error_m"), pool("drift_m"), pool("jerk"), pool("jerk_source")
         out[v] = {
             "targets": int(err.size), "reachable_targets": int(reach.sum()),
             "error_p50_m": float(np.median(err)), "error_p99_m": float(np.percentile(err, 99)),
@@ -231,6 +259,8 @@ def summarise(cells: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "drift_max_m": float(drift.max()),
             "jerk_mean": float(np.nanmean(jerk)), "jerk_source_mean": float(np.nanmean(src)),
             "jerk_ratio_p50": float(np.nanmedian(jerk / src)),
+            "raw_miss_p50_m": float(np.median(pool("raw_miss_m"))),
+            "choice_differs": float(np.mean(pool("differs"))),
         }  # fmt: skip
     return out
 
@@ -241,7 +271,8 @@ def run(grid: Grid = Grid(), names: Sequence[str] | None = None,
     names = list(names or characters.library())
     jobs = [(n, o, grid) for n in names for o in orders]
     if workers > 1:
-        with ProcessPoolExecutor(workers) as pool:
+        # spawn, not fork: the parent has BLAS and planner threads a fork can deadlock on
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
             cells = list(pool.map(_job, jobs))
     else:
         cells = [_job(j) for j in jobs]

@@ -9,6 +9,16 @@ from typing import Any
 from bench.plots import VARIANT_LABELS
 
 R = dict[str, Any]
+VARIANTS_NOTE = (
+    "Naive retarget: the clip the eq.-1 search chose, its joint angles and root path copied "
+    "onto the character, aligned as the search says; no morphology-independent "
+    "representation, no foot planting, no constraint solving; its error is the strike point's "
+    "closest approach over the strike (kinder than at the annotated contact). Search without "
+    "eq. 1: the target is not brought to the actor's size (`query.search` given the actor's "
+    'height), the rest of the pipeline unchanged. "Chosen clip\'s miss before adaptation": '
+    "the chosen clip played as is on the character (the naive retarget of that choice): what "
+    "the solver makes up.\n"
+)
 PAPER = {"order_to_search": "3 ms", "search": "0.28 s", "handoff": "40 ms",
          "scale": "88 us", "three": "515 us", "worst": "1240 us", "rate": "25-30 Hz"}  # fmt: skip
 
@@ -51,11 +61,25 @@ def _row(what: str, paper: str, f: R, unit: str, base: R, source: str) -> list[s
             source]  # fmt: skip
 
 
+def _rate_row(lat: R, sl: R) -> list[str]:
+    """The paper's 25-30 Hz: our tick rate, frames a viewer receives, tick lateness."""
+    tick = lat.get("tick_lateness", {})
+    rows = sl["clients"]
+    n = "10" if "10" in rows else next(iter(rows))
+    rate = rows[n].get("frame_rate_hz")
+    return [
+        "animation rate", PAPER["rate"],
+        f"{_n(lat.get('rate_hz'))} Hz tick; {_n(rate)} Hz at a viewer ({n} connected)",
+        f"tick lateness p50 {_n(tick.get('p50_ms'))} ms, p99 {_n(tick.get('p99_ms'))} ms",
+        _n(tick.get("runs")), "-",
+        "`bench.serverlat` frame intervals; `sparring bench latency` tick deadlines",
+    ]  # fmt: skip
+
+
 def paper_table(r: dict[str, R]) -> str:
     s, a, op, lat = r["search"], r["adapt"], r["order_path"], r["latency"]
     one = next(iter(s["sizes"].values()))
     sf, sv = a["scale_feet"], a["solve"]
-    tick = lat.get("tick_lateness", {})
     rows = [
         _row("order -> search starts", PAPER["order_to_search"], op["order_to_search"], "ms",
              op["baseline"], "`fighters.order_path`: World.order -> planning thread starts"),
@@ -76,9 +100,7 @@ def paper_table(r: dict[str, R]) -> str:
              "`sparring bench adapt`, slowest (order, character)"),
         _row("constraint, worst case (unreachable)", PAPER["worst"], sv["unreachable"], "us",
              a["baseline"], "`sparring bench adapt`, slowest (order, character)"),
-        _row(f"animation: tick lateness at {_n(lat.get('rate_hz'))} Hz", PAPER["rate"], tick,
-             "ms", lat["baseline"] | {"p50_ms": lat["baseline"]["p50_us"] / 1e3},
-             f"`sparring bench latency`, {lat.get('clients')} viewers, server's own deadlines"),
+        _rate_row(lat, r["serverlat"]),
         _row("order -> strike on screen (whole path)", "about 323 ms (3 + 280 + 40)",
              lat.get("order_to_strike", {}), "ms", lat["baseline"],
              "`sparring bench latency`: POST -> first striking frame"),
@@ -171,15 +193,12 @@ def variants(acc: R, png: str) -> str:
         rows.append([label, _pc(s["hit_within_1cm_reachable"]), _pc(s["hit_within_1cm_all"]),
                      _n(s["error_p50_m"] * 100, " cm"), _n(s["error_p99_m"] * 100, " cm"),
                      _n(s["drift_p99_m"] * 1000, " mm"), _n(s["drift_max_m"] * 1000, " mm"),
-                     _n(s["jerk_ratio_p50"])])  # fmt: skip
+                     _n(s["jerk_ratio_p50"]), _n(s["raw_miss_p50_m"] * 100, " cm"),
+                     _pc(s["choice_differs"])])  # fmt: skip
     head = ["pipeline", "hit <= 1 cm (reachable)", "(all)", "error p50", "error p99",
-            "drift p99", "drift max", "jerk / source p50"]  # fmt: skip
-    return (_table(head, rows) + f"\n![variants]({png})\n\n"
-            "Naive retarget: the clip the eq.-1 search chose, its joint angles and root path "
-            "copied onto the character, aligned as the search says; no morphology-independent "
-            "representation, no foot planting, no constraint solving. Search without eq. 1: "
-            "the target is not brought to the actor's size (`query.search` given the actor's "
-            "height), the rest of the pipeline unchanged.\n")  # fmt: skip
+            "drift p99", "drift max", "jerk / source p50", "chosen clip's miss before "
+            "solving p50", "clip choice differs"]  # fmt: skip
+    return _table(head, rows) + f"\n![variants]({png})\n\n" + VARIANTS_NOTE
 
 
 def server(lat: R, sl: R, pngs: dict[str, str]) -> str:

@@ -58,8 +58,8 @@ def search_scaling(r: dict[str, Any], path: Path) -> str:
     c.set_ylabel("cost gap to the optimum (%)")
     b.set_xticks(x, [f"{n}\n{s['clips']} clips" for n, s in zip(names, sizes, strict=True)])
     b.set_title("optimality gap of the clustered search")
-    b.legend(loc="lower left", fontsize=8)
-    c.legend(loc="lower right", fontsize=8)
+    b.legend(loc="center left", fontsize=8)
+    c.legend(loc="center right", fontsize=8)
     return _save(fig, path)
 
 
@@ -133,7 +133,8 @@ def latency_cdfs(lat: dict[str, Any], path: Path) -> str:
     b.set_title("order (POST) -> first striking frame")
     b.axvline(323, color="gray", ls=":", label="paper: about 323 ms")
     for ax in (a, b):
-        ax.set_xlabel("ms")
+        ax.set_xscale("log")
+        ax.set_xlabel("ms (log)")
         ax.set_ylabel("share of samples")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)

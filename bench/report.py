@@ -44,7 +44,7 @@ class Settings:
     latency_clients: int = 10
     jitter_clients: tuple[int, ...] = (1, 10, 20)
     jitter_seconds: float = 20.0
-    fighter_counts: tuple[int, ...] = (1, 3, 10, 30, 100, 300)
+    fighter_counts: tuple[int, ...] = (1, 3, 10, 30, 50, 100, 300)
     fighter_seconds: float = 4.0
     orders: int = 30
     grid: accuracy.Grid = field(default_factory=accuracy.Grid)
@@ -59,7 +59,7 @@ class Settings:
             latency_seconds=2.5, latency_clients=1, jitter_clients=(1,), jitter_seconds=1.5,
             fighter_counts=(1, 2), fighter_seconds=0.3, orders=2,
             grid=accuracy.Grid((1.0, 1.6), (0.4,), (0.0, 20.0)), characters=("kid", "giant"),
-            accuracy_orders=("punch-left", "kick-right"), workers=1,
+            accuracy_orders=("punch-left", "kick-right"), workers=2,
         )  # fmt: skip
 
 
@@ -109,7 +109,9 @@ def _meta(s: Settings) -> dict[str, Any]:
 
 
 def write_json(path: Path, doc: dict[str, Any]) -> None:
-    path.write_text(json.dumps(doc, indent=1, default=float) + "\n", encoding="utf-8")
+    """Indented, except the sample-heavy files (kept compact: they are committed)."""
+    indent = None if path.stem in ("accuracy", "serverlat") else 1
+    path.write_text(json.dumps(doc, indent=indent, default=float) + "\n", encoding="utf-8")
 
 
 def run_all(s: Settings, out: Path = DEFAULT_OUT) -> Path:

@@ -140,6 +140,7 @@ def run(clients: Sequence[int] = (1, 10, 20), seconds: float = 20.0, every_s: fl
             "tick_late_p50_ms": h["tick_late_p50_ms"],
             "tick_late_p99_ms": h["tick_late_p99_ms"],
             "ticks": h["ticks"],
+            "frame_rate_hz": 1.0 / float(np.median(got["interval_s"] or [np.inf])),
         }
         jitter = np.abs(np.array(got["interval_s"]) - 1.0 / rate_hz)
         for key, s in (
