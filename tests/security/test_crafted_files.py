@@ -1,9 +1,8 @@
 """Truncated, oversized and crafted BVH and database files through the public loaders.
 
 Each must give one error of the loader's own type (``BvhError``, ``DatabaseError``)
-naming the file, and nothing else: no other exception, no huge allocation. Cases the
-loaders do not yet meet are strict xfails naming the defect (they fail once fixed, so
-the marker is then removed); the loaders belong to the motion and search packages.
+naming the file, and nothing else: no other exception, no huge allocation (a database
+member declaring more than it holds is refused before numpy allocates it).
 """
 
 from __future__ import annotations
@@ -214,7 +213,7 @@ BAD_DB: dict[str, tuple[Craft, str]] = {
     ),
     "array shorter than declared": (
         lambda g: {"poses": _lying_npy((10**8, 3))},
-        "not a readable database file",
+        "more than it holds",
     ),
     "npy header over numpy's limit": (
         lambda g: {"poses": b"\x93NUMPY\x02\x00" + (200000).to_bytes(4, "little") + b" " * 200000},
@@ -257,12 +256,6 @@ def test_any_truncated_or_flipped_database_file_is_a_database_error_or_loads(
         assert str(path) in str(exc)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=RecursionError,
-    reason="dbfile._header does not catch RecursionError: json.loads of a deeply nested "
-    "header escapes as RecursionError",
-)
 def test_a_deeply_nested_header_is_a_database_error(good_db: Path, tmp_path: Path) -> None:
     deep = _json_npy(b"[" * 100_000 + b"]" * 100_000)
     path = _variant(good_db, tmp_path / "deep.npz", header=deep)
@@ -270,13 +263,6 @@ def test_a_deeply_nested_header_is_a_database_error(good_db: Path, tmp_path: Pat
         dbfile.load(path)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=MemoryError,
-    reason="numpy allocates the declared shape of a zipped .npy before reading it and "
-    "dbfile.load does not check it: a 100-byte member declaring 10**15 floats (4 PB) escapes as "
-    "MemoryError (a declared size of a few GB is allocated, then fails on EOF)",
-)
 def test_an_array_declaring_an_absurd_shape_is_a_database_error(
     good_db: Path, tmp_path: Path
 ) -> None:
@@ -285,11 +271,6 @@ def test_an_array_declaring_an_absurd_shape_is_a_database_error(
         dbfile.load(path)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="Database.__post_init__ checks shapes and the query index its indices, not values: "
-    "an infinite actor height or NaN poses load, and poison every later search",
-)
 @pytest.mark.parametrize("what", ["infinite height", "nan poses"])
 def test_crafted_contents_are_refused_at_load(what: str, good_db: Path, tmp_path: Path) -> None:
     with np.load(good_db) as z:
