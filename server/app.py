@@ -295,7 +295,9 @@ async def run(
         port=cfg.http_port,
         log_level="warning",
         ws="websockets-sansio",
-        ws_max_size=cfg.max_body_bytes,  # a WebSocket message is refused past it, not buffered
+        # A WebSocket message a little over max_body_bytes gets the app's own error reply;
+        # one far over it is refused by uvicorn (1009) before it is buffered.
+        ws_max_size=max(1 << 16, 4 * cfg.max_body_bytes),
         lifespan="on",
         access_log=False,
         timeout_graceful_shutdown=5,  # a client that stops reading cannot hold the shutdown

@@ -1,4 +1,4 @@
-"""WebSocket messages past max_body_bytes are refused by the server, never buffered."""
+"""WebSocket messages far past max_body_bytes are refused by the server, never buffered."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from bench.live import running
 
 
 @pytest.mark.parametrize("path", ["/ws/supervisor", "/ws/stream"])
-def test_an_oversized_websocket_message_closes_that_connection_only(path: str) -> None:
+def test_a_huge_websocket_message_closes_that_connection_only(path: str) -> None:
     with running(max_body_bytes=4096) as live:
 
         async def go() -> None:
@@ -19,7 +19,7 @@ def test_an_oversized_websocket_message_closes_that_connection_only(path: str) -
             async with websockets.connect(url + "/ws/stream") as bystander:
                 await bystander.recv()  # the hello
                 async with websockets.connect(url + path) as ws:
-                    await ws.send("x" * 100_000)
+                    await ws.send("x" * 1_000_000)  # well over max(64 KiB, 4 x 4096)
                     with pytest.raises(websockets.ConnectionClosed) as info:
                         for _ in range(1000):
                             await asyncio.wait_for(ws.recv(), 5)
