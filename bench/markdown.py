@@ -248,6 +248,26 @@ def filmstrips(fs: R) -> str:
     return "\n".join(out)
 
 
+def soak(sk: R) -> str:
+    load = ", ".join(f"{k} {v}" for k, v in sk["load"].items())
+    return (
+        f"`sparring bench soak` ({load}), as it prints its figures (raw in soak.json):\n\n"
+        f"```\n{sk['table']}\n```\n"
+    )
+
+
+NOTES = """- The paper's search ran in a separate process and handed the motion over as a BVH file
+  on disk (most of its 40 ms); here the search runs in the planning thread and the hand-off
+  is in memory, so "order -> search starts" is a thread hand-off and "motion hand-off" is
+  the planner's adaptation time (encode, feet, solve, local rotations).
+- Accuracy, drift and jerk are not timings: they do not depend on the machine.
+- Timings come from one run on a shared 2-core machine; their p99 moves with the other
+  work on it. The ratio to the same-run baseline is the figure to compare across runs.
+- Regenerate with `make bench` after any change that moves a figure; `sparring bench
+  report` redraws the plots and this file from the JSON without measuring.
+"""
+
+
 def report(r: dict[str, R], pngs: dict[str, str]) -> str:
     meta = r["meta"]
     parts = [
@@ -266,5 +286,7 @@ def report(r: dict[str, R], pngs: dict[str, str]) -> str:
         "## 5. The server: latency and jitter\n", server(r["latency"], r["serverlat"], pngs),
         "## 6. Fighters per tick at 60 Hz\n", fighters(r["fighters"], pngs["fighters"]),
         "## 7. Filmstrips\n", filmstrips(r["filmstrip"]),
+        "## 8. Soak\n", soak(r["soak"]),
+        "## 9. Notes\n", NOTES,
     ]  # fmt: skip
     return "\n".join(parts)

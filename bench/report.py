@@ -25,6 +25,7 @@ from bench import accuracy, fighters, filmstrip, markdown, plots, serverlat, sta
 from bench import adapt as bench_adapt
 from bench import latency as bench_latency
 from bench import search as bench_search
+from bench import soak as bench_soak
 from server.search import sources
 from server.search.clips import ORDERS
 
@@ -51,6 +52,7 @@ class Settings:
     characters: tuple[str, ...] | None = None
     accuracy_orders: tuple[str, ...] = ORDERS
     workers: int = 2
+    soak: bench_soak.Load = field(default_factory=bench_soak.Load)
 
     @staticmethod
     def tiny() -> Settings:
@@ -60,6 +62,8 @@ class Settings:
             fighter_counts=(1, 2), fighter_seconds=0.3, orders=2,
             grid=accuracy.Grid((1.0, 1.6), (0.4,), (0.0, 20.0)), characters=("kid", "giant"),
             accuracy_orders=("punch-left", "kick-right"), workers=2,
+            soak=bench_soak.Load(seconds=1.0, viewers=2, slow=1, flood_pps=200.0, idle_s=0.5,
+                                 warmup_s=0.5),
         )  # fmt: skip
 
 
@@ -86,7 +90,14 @@ def sections(s: Settings, out: Path) -> dict[str, Callable[[], dict[str, Any]]]:
         "order_path": lambda: fighters.order_path(s.orders),
         "accuracy": lambda: accuracy.run(s.grid, s.characters, s.accuracy_orders, s.workers),
         "filmstrip": lambda: _filmstrips(out),
+        "soak": lambda: _soak(s.soak),
     }
+
+
+def _soak(load: bench_soak.Load) -> dict[str, Any]:
+    """``sparring bench soak`` (its own table in the report, as it prints it)."""
+    r = bench_soak.run(load)
+    return {"result": r, "table": bench_soak.table(r), "load": asdict(load)}
 
 
 def _git(*args: str) -> str:

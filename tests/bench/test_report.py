@@ -12,8 +12,10 @@ from bench import report
 from server import cli
 from server.search.clips import ORDERS
 
-SECTIONS = ("## 1. The paper's table", "## 2. Search", "## 3. Accuracy", "## 4. What the design",
-            "## 5. The server", "## 6. Fighters per tick", "## 7. Filmstrips")  # fmt: skip
+SECTIONS = (
+    "## 1. The paper's table", "## 2. Search", "## 3. Accuracy", "## 4. What the design",
+    "## 5. The server", "## 6. Fighters per tick", "## 7. Filmstrips", "## 8. Soak", "## 9. Notes",
+)  # fmt: skip
 PAPER_ROWS = ("| order -> search starts | 3 ms |", "| 0.28 s |", "| 40 ms |", "| 88 us |",
               "| 515 us |", "| 1240 us |", "| 25-30 Hz |")  # fmt: skip
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -51,7 +53,7 @@ def test_every_image_the_report_links_exists_and_is_a_png(out: Path) -> None:
 
 def test_raw_json_holds_the_figures_the_report_shows(out: Path) -> None:
     for name in ("search", "adapt", "latency", "serverlat", "fighters", "order_path",
-                 "accuracy", "filmstrip", "meta"):  # fmt: skip
+                 "accuracy", "filmstrip", "soak", "meta"):  # fmt: skip
         json.loads((out / f"{name}.json").read_text(encoding="utf-8"))
     acc = json.loads((out / "accuracy.json").read_text(encoding="utf-8"))
     assert set(acc["summary"]) == {"adapted", "no_eq1", "naive"}
