@@ -248,6 +248,32 @@ def filmstrips(fs: R) -> str:
     return "\n".join(out)
 
 
+def headlines(r: dict[str, R]) -> str:
+    sizes = list(r["search"]["sizes"].items())
+    (n1, s1), (nk, sk) = sizes[0], sizes[-1]
+    a, acc, lat, f = r["adapt"], r["accuracy"]["summary"], r["latency"], r["fighters"]
+    op = r["order_path"]
+    per = a["scale_feet"]["per_character_frame_100_characters"]
+    return (
+        f"- search: p50 {_n(s1['clustered']['p50_ms'])} ms at {n1} ({s1['clips']} clips), "
+        f"{_n(sk['clustered']['p50_ms'])} ms (p99 {_n(sk['clustered']['p99_ms'])} ms) at {nk} "
+        f"({sk['clips']} clips), {_pc(sk['within_5pc'])} within 5 % of the optimum; paper "
+        f"{_n(r['search']['paper_s'] * 1e3)} ms\n"
+        f"- a strike planned in the server: search p50 {_n(op['search']['p50_ms'])} ms + "
+        f"adaptation p50 {_n(op['handoff']['p50_ms'])} ms; paper 280 ms + 40 ms\n"
+        f"- adaptation: {_n(per['p50_us'])} us per character-frame with 100 characters batched "
+        f"(paper 88 us); worst-case solve p50 {_n(a['solve']['unreachable']['p50_us'])} us "
+        f"(paper 1240 us)\n"
+        f"- accuracy: {_pc(acc['adapted']['hit_within_1cm_reachable'])} of reachable targets hit "
+        f"within 1 cm (naive retarget {_pc(acc['naive']['hit_within_1cm_reachable'])}); "
+        f"support-foot drift max {_n(acc['adapted']['drift_max_m'] * 1000)} mm (naive "
+        f"{_n(acc['naive']['drift_max_m'] * 1000)} mm)\n"
+        f"- server: order -> strike p50 {_n(lat['order_to_strike'].get('p50_ms'))} ms, head -> "
+        f"frame p50 {_n(lat['head_to_frame'].get('p50_ms'))} ms with {lat['clients']} viewers; "
+        f"{f['max_fighters_p99_within_budget']} fighters per 60 Hz tick within budget (p99)\n"
+    )
+
+
 def soak(sk: R) -> str:
     load = ", ".join(f"{k} {v}" for k, v in sk["load"].items())
     return (
@@ -277,6 +303,8 @@ def report(r: dict[str, R], pngs: dict[str, str]) -> str:
         "with the number of runs and the ratio of the median to a baseline timed in the same "
         "run.\n",
         machine(meta),
+        "**Headlines**\n",
+        headlines(r),
         "## 1. The paper's table, row by row\n", paper_table(r),
         f"\n![adaptation costs]({pngs['adapt']})\n",
         "## 2. Search: time against library size, optimality gap\n", search(r["search"],
