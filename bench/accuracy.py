@@ -21,7 +21,9 @@ Each target goes through three pipelines:
 Figures per target: strike-point error at contact (forward kinematics of the motion
 produced, not the solver's own residual), support-foot drift (largest horizontal
 slide of the support foot's ball over the strike), mean jerk of all joints against
-the source clip's (the actor, same frames) and whether the target lies within the
+the source clip's (the actor, same frames), the chosen clip's miss before solving
+(``_scaled_miss``: scaled by the representation, no feet, no solver; what the solver
+makes up) and whether the target lies within the
 limb's own length (shoulder or hip in guard to the strike point, ``REACH_SHARE``): an
 envelope independent of the solver, so "reachable targets hit" is not circular.
 """
