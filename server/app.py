@@ -17,7 +17,7 @@ import time
 import warnings
 from collections import deque
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,7 +28,7 @@ from protocol import frame as wire
 from protocol import messages
 from server import record
 from server.behaviour.clips import ClipLibrary
-from server.behaviour.strike import Planner
+from server.behaviour.strike import Planner, StrikePlan
 from server.behaviour.world import Answer, World
 from server.config import Config
 from server.input import calibration
@@ -63,7 +63,8 @@ class Server:
         self._t0 = time.monotonic()
         self.rejects = RejectCounter()
         self.executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="strike-planner")
-        self.world = World(cfg, library, characters, planner, self.executor.submit, 0.0)
+        self.world = World(cfg, library, characters, planner, self._submit, 0.0)
+        self._loop: asyncio.AbstractEventLoop | None = None
         self.stream = Broadcaster()
         self.supervisors = Broadcaster()
         self._samples: deque[PoseSample] = deque(maxlen=4096)
@@ -113,6 +114,24 @@ class Server:
         if req.kind == "order":
             return self.world.order(req.value, now_s, req.fighter_id)
         return self.world.set_character(req.value, now_s, req.fighter_id)
+
+    # -- strike planning ---------------------------------------------------------
+
+    def _submit(self, job: Callable[[], StrikePlan]) -> Future[StrikePlan]:
+        """Plan in the worker thread; when the plan is done, tick at once to start the strike
+        instead of waiting for the next deadline (the simulation is driven by time, so an
+        extra step between two deadlines is just a finer step)."""
+        future = self.executor.submit(job)
+        loop = self._loop
+        if loop is not None:
+            future.add_done_callback(lambda _f: loop.call_soon_threadsafe(self._extra_tick))
+        return future
+
+    def _extra_tick(self) -> None:
+        try:
+            self.step(self.now_s())
+        except Exception:
+            logger.exception("extra tick failed; the loop goes on")
 
     # -- tick --------------------------------------------------------------------
 
@@ -181,6 +200,7 @@ class Server:
     # -- lifecycle ---------------------------------------------------------------
 
     async def start(self) -> None:
+        self._loop = asyncio.get_running_loop()
         for fighter in self.world.fighters.values():
             # Strike planning's first call builds caches; do it before anyone orders.
             pose = fighter.pose_root(0.0)

@@ -73,7 +73,6 @@ class Config:
     dtrack_port: int = 5000  # 0: DTrack off
     vrpn: tuple[str, ...] = ()  # "Head0@tcp://host:3883"
     rate_hz: float = 60.0
-    plan_wait_ms: float = 4.0  # the tick waits this long at most for a fresh strike plan
     replay: bool | None = None  # simulated user; None: on only when no tracker is configured
     replay_rate_hz: float = 120.0
     token: str | None = None  # supervisor token; None: generated at start

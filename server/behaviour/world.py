@@ -3,15 +3,15 @@
 No sockets and no clock: the app passes ``now_s`` and feeds samples and commands in;
 each ``tick`` returns the frame to stream and the events that happened. Strike
 planning (search + adaptation) runs on a ``submit`` callable the app provides (a
-worker thread), so a slow plan never holds the tick; the plan starts on the first
-tick after it is ready.
+worker thread), so a slow plan never holds the tick; the strike starts on the first
+tick after its plan is ready (the app ticks once more as soon as a plan is done).
 """
 
 from __future__ import annotations
 
 import itertools
 from collections.abc import Callable
-from concurrent.futures import Future, wait
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -224,10 +224,7 @@ class World:
             self._submit_plan(pending, fighter, now_s)
         if not self.gate("strike_started", fid, now_s):
             return
-        assert pending.future is not None and pending.planned_s is not None
-        if not pending.future.done() and now_s - pending.planned_s < 1.5 / self.cfg.rate_hz:
-            # A plan submitted since the last tick is usually a few ms away: worth a short wait.
-            wait([pending.future], timeout=self.cfg.plan_wait_ms / 1e3)
+        assert pending.future is not None
         if not pending.future.done():
             return
         del self._pending[fid]
