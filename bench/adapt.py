@@ -33,10 +33,17 @@ from server.motion import characters, kinematics
 PAPER_US = {"scale_feet": 88.0, "limb_only": 88.0, "three_parts": 515.0, "unreachable": 1240.0}
 TARGET = {"tick_100_ms": 5.0, "per_character_frame_us": 50.0, "worst_solve_us": 1000.0}
 #: Offsets from each body's own contact point for the solve cases, metres.
-CASES = {"limb_only": (0.0, -0.05, -0.08), "three_parts": (0.0, 0.1, 0.12),
-         "unreachable": (0.0, 0.6, 1.5)}
-CLIPS = {"punch-left": "punch-middle-left", "punch-right": "punch-middle-right",
-         "kick-left": "kick-middle-left", "kick-right": "kick-middle-right"}
+CASES = {
+    "limb_only": (0.0, -0.05, -0.08),
+    "three_parts": (0.0, 0.1, 0.12),
+    "unreachable": (0.0, 0.6, 1.5),
+}
+CLIPS = {
+    "punch-left": "punch-middle-left",
+    "punch-right": "punch-middle-right",
+    "kick-left": "kick-middle-left",
+    "kick-right": "kick-middle-right",
+}
 
 
 def _clip(name: str) -> tuple[rp.Rep, np.ndarray, catalog.ClipInfo, np.ndarray]:
@@ -47,8 +54,13 @@ def _clip(name: str) -> tuple[rp.Rep, np.ndarray, catalog.ClipInfo, np.ndarray]:
     return rp.encode(gpos, grot, bd.body_of(m.skeleton)), planted, info, gpos
 
 
-def _fig(samples_s: np.ndarray, base_s: np.ndarray, per: int = 1, paper: str | None = None,
-         target_us: float | None = None) -> dict[str, Any]:
+def _fig(
+    samples_s: np.ndarray,
+    base_s: np.ndarray,
+    per: int = 1,
+    paper: str | None = None,
+    target_us: float | None = None,
+) -> dict[str, Any]:
     per_s = samples_s / per
     out: dict[str, Any] = stats.summary(per_s)
     out["ratio_to_baseline"] = stats.ratio_to_baseline(per_s, base_s)
@@ -61,8 +73,7 @@ def _fig(samples_s: np.ndarray, base_s: np.ndarray, per: int = 1, paper: str | N
     return out
 
 
-def _scale_feet(repeat: int, base: np.ndarray, chars: list[characters.Character]
-                ) -> dict[str, Any]:
+def _scale_feet(repeat: int, base: np.ndarray, chars: list[characters.Character]) -> dict[str, Any]:
     """Decode with foot correction: one frame alone, a whole clip, 100 characters."""
     rep, planted, _, _ = _clip("punch-middle-left")
     kid = bd.body_of(characters.library()["kid"].skeleton)
@@ -78,11 +89,17 @@ def _scale_feet(repeat: int, base: np.ndarray, chars: list[characters.Character]
     tn = stats.time_calls(lambda: dc.decode(frames, crowd, ftn), repeat=max(repeat // 4, 10))
     return {
         "one_frame_alone": _fig(t1, base, paper="scale_feet"),
-        "per_frame_in_clip": _fig(tc, base, per=rep.shape[0], paper="scale_feet",
-                                  target_us=TARGET["per_character_frame_us"]) | {
-                                      "frames": rep.shape[0]},
+        "per_frame_in_clip": _fig(
+            tc,
+            base,
+            per=rep.shape[0],
+            paper="scale_feet",
+            target_us=TARGET["per_character_frame_us"],
+        )
+        | {"frames": rep.shape[0]},
         "per_character_frame_100_characters": _fig(
-            tn, base, per=n, paper="scale_feet", target_us=TARGET["per_character_frame_us"]),
+            tn, base, per=n, paper="scale_feet", target_us=TARGET["per_character_frame_us"]
+        ),
     }
 
 
@@ -100,8 +117,9 @@ def _round_robin(calls: list[Callable[[], object]], repeat: int) -> np.ndarray:
     return out
 
 
-def _solve_cases(repeat: int, base: np.ndarray, chars: list[characters.Character]
-                 ) -> dict[str, Any]:
+def _solve_cases(
+    repeat: int, base: np.ndarray, chars: list[characters.Character]
+) -> dict[str, Any]:
     """One pose, one character, each case for every order and character (timed in
     turn). Per case: p50/p99 over all of them, and the slowest (order, character)."""
     out: dict[str, Any] = {}
@@ -122,7 +140,8 @@ def _solve_cases(repeat: int, base: np.ndarray, chars: list[characters.Character
         worst = int(np.argmax(med))
         target = TARGET["worst_solve_us"] if case == "unreachable" else PAPER_US[case]
         out[case] = _fig(t.ravel(), base, paper=case, target_us=target) | {
-            "slowest": names[worst], "slowest_p50_us": float(med[worst] * 1e6),
+            "slowest": names[worst],
+            "slowest_p50_us": float(med[worst] * 1e6),
             "slowest_meets_target": bool(med[worst] * 1e6 <= target),
             "parts": sorted({int(s.parts[0]) for s in solved}),
             "reached_share": float(np.mean([bool(s.reachable[0]) for s in solved])),
@@ -131,8 +150,7 @@ def _solve_cases(repeat: int, base: np.ndarray, chars: list[characters.Character
     return out
 
 
-def _batch(repeat: int, base: np.ndarray, chars: list[characters.Character]
-           ) -> dict[str, Any]:
+def _batch(repeat: int, base: np.ndarray, chars: list[characters.Character]) -> dict[str, Any]:
     """One tick: n characters, each at its own frame, decoded with planted feet,
     solved towards a target, and turned into local rotations (what is streamed)."""
     rep, _, info, _ = _clip("punch-middle-left")
@@ -145,19 +163,28 @@ def _batch(repeat: int, base: np.ndarray, chars: list[characters.Character]
         natural = dc.decode(rep.take(np.full(n, c)), body).gpos_m[:, solve.chain(order).effector]
         goal = natural + np.array([0.0, 0.03, 0.05])
 
-        def tick(frames: rp.Rep = frames, body: bd.Body = body, ft: dc.FootTargets = ft,
-                 goal: np.ndarray = goal) -> None:
+        def tick(
+            frames: rp.Rep = frames,
+            body: bd.Body = body,
+            ft: dc.FootTargets = ft,
+            goal: np.ndarray = goal,
+        ) -> None:
             s = solve.solve(dc.decode(frames, body, ft), body, order, goal)
             dc.local(s.posed, body)
 
         t = stats.time_calls(tick, repeat=max(repeat // 4, 10))
         fig = stats.summary(t, "ms") | {"ratio_to_baseline": stats.ratio_to_baseline(t, base)}
         per = float(np.median(t)) * 1e6 / n
-        fig |= {"us_per_character_frame": per, "paper_us_per_character_frame": 88.0,
-                "meets_per_frame_target": bool(per <= TARGET["per_character_frame_us"])}
+        fig |= {
+            "us_per_character_frame": per,
+            "paper_us_per_character_frame": 88.0,
+            "meets_per_frame_target": bool(per <= TARGET["per_character_frame_us"]),
+        }
         if n == 100:
-            fig |= {"target_ms": TARGET["tick_100_ms"],
-                    "meets_target": bool(fig["p50_ms"] <= TARGET["tick_100_ms"])}
+            fig |= {
+                "target_ms": TARGET["tick_100_ms"],
+                "meets_target": bool(fig["p50_ms"] <= TARGET["tick_100_ms"]),
+            }
         out[str(n)] = fig
     return out
 
@@ -175,11 +202,13 @@ def _naive(chars: list[characters.Character]) -> dict[str, Any]:
         rep, planted, info, _ = _clip(name)
         contact = int(info.contact_frame or 0)
         eff = solve.chain(order).effector
-        natural = dc.decode(rep.take(slice(contact, contact + 1)),
-                            bodies.per_character()).gpos_m[:, 0, eff]
+        natural = dc.decode(rep.take(slice(contact, contact + 1)), bodies.per_character()).gpos_m[
+            :, 0, eff
+        ]
         first, last = pipeline.window(order, planted, contact)
-        sup = pipeline.support_side(order, planted, first, last,
-                                    pipeline.side_of(info.support_joint))
+        sup = pipeline.support_side(
+            order, planted, first, last, pipeline.side_of(info.support_joint)
+        )
         for i, ch in enumerate(chars):
             lpos = np.broadcast_to(ch.skeleton.offsets_m, m.lpos_m.shape).copy()
             lpos[:, 0] = m.lpos_m[:, 0]
@@ -187,8 +216,9 @@ def _naive(chars: list[characters.Character]) -> dict[str, Any]:
             for off in offsets:
                 target = natural[i] + off
                 errs["naive_m"].append(float(np.linalg.norm(g[contact, eff] - target)))
-                s = pipeline.adapt(rep, planted, bd.body_of(ch.skeleton), order, target,
-                                   contact, support=sup)
+                s = pipeline.adapt(
+                    rep, planted, bd.body_of(ch.skeleton), order, target, contact, support=sup
+                )
                 errs["adapted_m"].append(float(s.residual_m))
             for key, gp in (("naive_m", g), ("adapted_m", s.gpos_m)):
                 tb = gp[first : last + 1, bd.TOE_BASES[sup]]
@@ -197,9 +227,12 @@ def _naive(chars: list[characters.Character]) -> dict[str, Any]:
     for k in errs:
         e, d = np.array(errs[k]), np.array(drift[k])
         out[k.removesuffix("_m")] = {
-            "hit_error_median_m": float(np.median(e)), "hit_error_max_m": float(e.max()),
+            "hit_error_median_m": float(np.median(e)),
+            "hit_error_max_m": float(e.max()),
             "hits_within_1cm": float(np.mean(e < 0.01)),
-            "support_drift_max_m": float(d.max()), "cases": int(e.size)}
+            "support_drift_max_m": float(d.max()),
+            "cases": int(e.size),
+        }
     return out
 
 
@@ -213,8 +246,8 @@ def run(repeat: int = 200) -> dict[str, Any]:
     base = np.concatenate((base0, stats.baseline_s()))
     return {
         "machine": stats.machine(),
-        "baseline": stats.summary(base) | {"drift": float(np.median(base[200:]) /
-                                                          np.median(base0))},
+        "baseline": stats.summary(base)
+        | {"drift": float(np.median(base[200:]) / np.median(base0))},
         "targets": TARGET | {"paper_us": PAPER_US},
         "scale_feet": scale,
         "solve": solves,
@@ -225,24 +258,34 @@ def run(repeat: int = 200) -> dict[str, Any]:
 
 def table(r: dict[str, Any]) -> str:
     """The figures as text lines."""
-    lines = [f"machine: {r['machine']['cpu']} ({r['machine']['cores']} cores); baseline "
-             f"p50 {r['baseline']['p50_us']:.1f} us"]
+    lines = [
+        f"machine: {r['machine']['cpu']} ({r['machine']['cores']} cores); baseline "
+        f"p50 {r['baseline']['p50_us']:.1f} us"
+    ]
     for key, f in r["scale_feet"].items():
         ok = "" if "meets_target" not in f else ("  ok" if f["meets_target"] else "  MISSED")
-        lines.append(f"scale+feet {key:38s} p50 {f['p50_us']:8.1f} us  p99 {f['p99_us']:8.1f} us"
-                     f"  paper {f['paper_us']:.0f} us  x{f['ratio_to_baseline']:.2f} base{ok}")
+        lines.append(
+            f"scale+feet {key:38s} p50 {f['p50_us']:8.1f} us  p99 {f['p99_us']:8.1f} us"
+            f"  paper {f['paper_us']:.0f} us  x{f['ratio_to_baseline']:.2f} base{ok}"
+        )
     for case, f in r["solve"].items():
         ok = "  ok" if f["meets_target"] else "  MISSED"
-        lines.append(f"solve {case:43s} p50 {f['p50_us']:8.1f} us  p99 {f['p99_us']:8.1f} us"
-                     f"  paper {f['paper_us']:.0f} us  target {f['target_us']:.0f} us{ok}"
-                     f"  (slowest {f['slowest']} {f['slowest_p50_us']:.0f} us, parts {f['parts']}, "
-                     f"max residual {f['max_residual_m']:.4f} m)")
+        lines.append(
+            f"solve {case:43s} p50 {f['p50_us']:8.1f} us  p99 {f['p99_us']:8.1f} us"
+            f"  paper {f['paper_us']:.0f} us  target {f['target_us']:.0f} us{ok}"
+            f"  (slowest {f['slowest']} {f['slowest_p50_us']:.0f} us, parts {f['parts']}, "
+            f"max residual {f['max_residual_m']:.4f} m)"
+        )
     for n, f in r["tick_batch"].items():
-        lines.append(f"tick, {n:>3} characters{'':26s} p50 {f['p50_ms']:8.3f} ms  p99 "
-                     f"{f['p99_ms']:8.3f} ms  {f['us_per_character_frame']:.1f} us per "
-                     f"character-frame (paper 88, target 50)")
+        lines.append(
+            f"tick, {n:>3} characters{'':26s} p50 {f['p50_ms']:8.3f} ms  p99 "
+            f"{f['p99_ms']:8.3f} ms  {f['us_per_character_frame']:.1f} us per "
+            f"character-frame (paper 88, target 50)"
+        )
     for k, f in r["naive_baseline"].items():
-        lines.append(f"{k:8s} hit error median {f['hit_error_median_m']:.4f} m  max "
-                     f"{f['hit_error_max_m']:.4f} m  within 1 cm {f['hits_within_1cm']:.0%}  "
-                     f"support drift max {f['support_drift_max_m']:.4f} m")
+        lines.append(
+            f"{k:8s} hit error median {f['hit_error_median_m']:.4f} m  max "
+            f"{f['hit_error_max_m']:.4f} m  within 1 cm {f['hits_within_1cm']:.0%}  "
+            f"support drift max {f['support_drift_max_m']:.4f} m"
+        )
     return "\n".join(lines)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -28,7 +28,7 @@ from bench import stats
 from bench.live import library, planner
 from server import config
 from server.behaviour.fighter import State
-from server.behaviour.strike import StrikePlan
+from server.behaviour.strike import PlanRequest, StrikePlan
 from server.behaviour.world import ORDERS, World
 from server.input.samples import PoseSample
 from server.motion import characters
@@ -38,11 +38,11 @@ BUDGET_MS = 1e3 / RATE_HZ
 _Q = np.array([0.0, 0.0, 0.0, 1.0])
 
 
-def _world(n: int, submit: Callable[[Callable[[], StrikePlan]], Future[StrikePlan]]) -> World:
+def _world(n: int, submit: Callable[[PlanRequest], Future[StrikePlan]]) -> World:
     names = sorted(characters.library())
     fighters = [{"id": i, "character": names[i % len(names)]} for i in range(n)]
     cfg = config.load(None, {"record_dir": "", "fighters": fighters}, environ={})
-    return World(cfg, library(), characters.library(), planner(), submit, 0.0)
+    return World(cfg, library(), characters.library(), submit, 0.0)
 
 
 def _head(t_s: float) -> np.ndarray:
@@ -84,7 +84,7 @@ def tick_costs(counts: Sequence[int] = (1, 3, 10, 30, 100, 300), seconds: float 
     rows: dict[str, Any] = {}
     with ThreadPoolExecutor(1, thread_name_prefix="plan") as pool:
         for n in counts:
-            w = _world(n, pool.submit)
+            w = _world(n, lambda req: cast("Future[StrikePlan]", pool.submit(req.run, planner())))
             t = _tick_all(w, seconds, warm_s, order_every_s)
             strikes = sum(
                 f.state in (State.STRIKING, State.RETRACTING) for f in w.fighters.values()
@@ -113,10 +113,11 @@ def order_path(orders: int = 40) -> dict[str, Any]:
 
     with ThreadPoolExecutor(1, thread_name_prefix="plan") as pool:
 
-        def submit(fn: Callable[[], StrikePlan]) -> Future[StrikePlan]:
+        def submit(request: PlanRequest) -> Future[StrikePlan]:
             def job() -> StrikePlan:
                 started.append(time.perf_counter() - ordered[-1])
-                plan = fn()
+                plan = request.run(planner())
+                assert plan is not None
                 plans.append(plan)
                 return plan
 

@@ -3,7 +3,9 @@
 - head -> frame: OSC head samples at 120 Hz, each with a unique x (its sequence number
   times ``_TAG_M``); a WebSocket client notes when the first frame carrying each sample
   arrives. Both ends read the same monotonic clock.
-- order -> strike: a POST /api/orders, then the first frame whose fighter is striking.
+- order -> strike: a POST /api/orders, then the first frame whose fighter is striking, as
+  the client sees it (its HTTP round trip included); and on the server's own clock, from
+  the order being applied to the tick that starts the strike (the event's ``latency_ms``).
 - tick jitter: the server's own tick lateness with ``clients`` viewers connected.
 
 The head stays in the striking band, so no step delays a strike; the paper's figures
@@ -33,7 +35,10 @@ PAPER_ORDER_TO_STRIKE_MS = 323.0
 
 
 async def _viewer(
-    port: int, sink: list[tuple[float, wire.Frame]] | None, stop: asyncio.Event
+    port: int,
+    sink: list[tuple[float, wire.Frame]] | None,
+    stop: asyncio.Event,
+    starts_ms: list[float] | None = None,
 ) -> None:
     async with websockets.connect(f"ws://127.0.0.1:{port}/ws/stream", compression=None) as ws:
         while not stop.is_set():
@@ -43,6 +48,10 @@ async def _viewer(
                 continue
             if sink is not None and isinstance(data, bytes):
                 sink.append((time.monotonic(), wire.decode_frame(data)))
+            elif starts_ms is not None and isinstance(data, str):
+                event = json.loads(data)
+                if event.get("kind") == "strike_started":
+                    starts_ms.append(float(event["latency_ms"]))
 
 
 async def _send_heads(live: Remote, sent: dict[int, float], seconds: float, rate_hz: float) -> None:
@@ -119,8 +128,11 @@ async def _measure(live: Remote, seconds: float, clients: int) -> dict[str, Any]
     frames: list[tuple[float, wire.Frame]] = []
     sent: dict[int, float] = {}
     stop = asyncio.Event()
+    starts: list[float] = []
     viewers = [
-        asyncio.create_task(_viewer(live.http_port, frames if i == 0 else None, stop))
+        asyncio.create_task(
+            _viewer(live.http_port, frames if i == 0 else None, stop, starts if i == 0 else None)
+        )
         for i in range(clients)
     ]
     await asyncio.sleep(0.5)
@@ -141,6 +153,7 @@ async def _measure(live: Remote, seconds: float, clients: int) -> dict[str, Any]
     return {
         "head": _head_latencies(frames, sent),
         "strike": _strike_latencies(frames, orders),
+        "strike_server": np.array(starts) / 1e3,
         "health": health,
         "intervals": intervals,
         "orders": len(orders),
@@ -176,6 +189,7 @@ def run(seconds: float = 30.0, clients: int = 10, rate_hz: float = 60.0) -> dict
     for key, samples, target in (
         ("head_to_frame", got["head"], tick_ms + 2.0),
         ("order_to_strike", got["strike"], tick_ms + 5.0),
+        ("order_to_strike_server", got["strike_server"], tick_ms + 5.0),
         ("frame_interval_jitter", jitter, None),
     ):
         if samples.size == 0:
@@ -193,7 +207,13 @@ def run(seconds: float = 30.0, clients: int = 10, rate_hz: float = 60.0) -> dict
 def table(report: dict[str, Any]) -> str:
     rows = [f"{'measure':22s} {'p50 ms':>8s} {'p99 ms':>8s} {'target':>8s} {'runs':>6s}  paper"]
     paper = {"order_to_strike": f"{PAPER_ORDER_TO_STRIKE_MS:.0f} ms", "tick_lateness": "25-30 Hz"}
-    for key in ("head_to_frame", "order_to_strike", "tick_lateness", "frame_interval_jitter"):
+    for key in (
+        "head_to_frame",
+        "order_to_strike",
+        "order_to_strike_server",
+        "tick_lateness",
+        "frame_interval_jitter",
+    ):
         e = report[key]
         if not e.get("runs"):
             rows.append(f"{key:22s} {'-':>8s}")

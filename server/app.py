@@ -17,7 +17,7 @@ import time
 import warnings
 from collections import deque
 from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,7 +28,8 @@ from protocol import frame as wire
 from protocol import messages
 from server import record
 from server.behaviour.clips import ClipLibrary
-from server.behaviour.strike import Planner, StrikePlan
+from server.behaviour.planning import PlanningWorker
+from server.behaviour.strike import Planner, PlanRequest, StrikePlan
 from server.behaviour.world import Answer, World
 from server.config import Config
 from server.input import calibration
@@ -56,14 +57,19 @@ class Server:
     """The running server's state; ``start``/``stop`` around ``create_app``'s lifespan."""
 
     def __init__(
-        self, cfg: Config, library: ClipLibrary, characters: dict[str, Character], planner: Planner
+        self,
+        cfg: Config,
+        library: ClipLibrary,
+        characters: dict[str, Character],
+        planner: Planner | None = None,
     ) -> None:
+        """``planner``: plan strikes in a thread with it; None: in a planning process."""
         self.cfg = cfg
         self.token = cfg.token or secrets.token_urlsafe(18)
         self._t0 = time.monotonic()
         self.rejects = RejectCounter()
-        self.executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="strike-planner")
-        self.world = World(cfg, library, characters, planner, self._submit, 0.0)
+        self.planning = PlanningWorker(cfg, planner)
+        self.world = World(cfg, library, characters, self._submit, 0.0)
         self._loop: asyncio.AbstractEventLoop | None = None
         self.stream = Broadcaster()
         self.supervisors = Broadcaster()
@@ -117,11 +123,11 @@ class Server:
 
     # -- strike planning ---------------------------------------------------------
 
-    def _submit(self, job: Callable[[], StrikePlan]) -> Future[StrikePlan]:
+    def _submit(self, job: PlanRequest) -> Future[StrikePlan]:
         """Plan in the worker thread; when the plan is done, tick at once to start the strike
         instead of waiting for the next deadline (the simulation is driven by time, so an
         extra step between two deadlines is just a finer step)."""
-        future = self.executor.submit(job)
+        future = self.planning.submit(job)
         loop = self._loop
         if loop is not None:
             future.add_done_callback(lambda _f: loop.call_soon_threadsafe(self._extra_tick))
@@ -204,7 +210,7 @@ class Server:
         for fighter in self.world.fighters.values():
             # Strike planning's first call builds caches; do it before anyone orders.
             pose = fighter.pose_root(0.0)
-            self.executor.submit(self.world.planner.warm_up, fighter.character, pose)
+            self.planning.submit(PlanRequest("warm_up", fighter.character, pose_root=pose))
         await self._start_edges()
         self._tasks.append(asyncio.create_task(self._tick_loop(), name="tick"))
         if self.cfg.replay_enabled:
@@ -283,7 +289,7 @@ class Server:
         for edge in self._edges:
             await edge.stop()
         self._edges.clear()
-        self.executor.shutdown(wait=False, cancel_futures=True)
+        self.planning.shutdown()
         if self.log is not None:
             self.log.close()
 
@@ -299,10 +305,13 @@ async def run(
     cfg: Config,
     library: ClipLibrary,
     characters: dict[str, Character],
-    planner: Planner,
+    planner: Planner | None = None,
     on_ready: Callable[[Running], object] | None = None,
 ) -> None:
-    """Serve until cancelled (or SIGINT); ``on_ready`` is called once the HTTP port is bound."""
+    """Serve until cancelled (or SIGINT); ``on_ready`` is called once the HTTP port is bound.
+
+    ``planner``: plan strikes in a thread with it; None: in a planning process of its own.
+    """
     with warnings.catch_warnings():
         # uvicorn warns at import about its legacy websockets module; we use the sans-I/O one.
         warnings.simplefilter("ignore", DeprecationWarning)

@@ -81,7 +81,8 @@ def _run(args: argparse.Namespace) -> int:
         )
     chars = characters.library()
     library = builtin_library()
-    planner = make_planner(cfg)
+    # A planning process builds its own planner from cfg; a thread shares this one.
+    planner = make_planner(cfg) if cfg.planning == "thread" else None
     with contextlib.suppress(KeyboardInterrupt):
         asyncio.run(app.run(cfg, library, chars, planner, on_ready=lambda r: _announce(cfg, r)))
     return 0

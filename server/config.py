@@ -73,6 +73,7 @@ class Config:
     dtrack_port: int = 5000  # 0: DTrack off
     vrpn: tuple[str, ...] = ()  # "Head0@tcp://host:3883"
     rate_hz: float = 60.0
+    planning: str = "process"  # strike planning in a "process" of its own or a "thread"
     replay: bool | None = None  # simulated user; None: on only when no tracker is configured
     replay_rate_hz: float = 120.0
     token: str | None = None  # supervisor token; None: generated at start
@@ -96,6 +97,8 @@ class Config:
             port = getattr(self, name)
             if not 0 <= port <= 65535:
                 raise ConfigError(f"{name} must be a port number, got {port}")
+        if self.planning not in ("process", "thread"):
+            raise ConfigError(f"planning must be 'process' or 'thread', got {self.planning!r}")
         if not self.fighters:
             raise ConfigError("at least one fighter is needed")
         ids = [f.id for f in self.fighters]

@@ -10,8 +10,8 @@ with the logged ones.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
-from concurrent.futures import Future
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,7 +20,8 @@ import numpy as np
 
 from server import config, record
 from server.behaviour.clips import ClipLibrary
-from server.behaviour.strike import Planner, StrikePlan
+from server.behaviour.planning import run_now
+from server.behaviour.strike import Planner
 from server.behaviour.world import World
 from server.input.samples import MarkersSample, PoseSample
 from server.motion.characters import Character
@@ -58,18 +59,9 @@ class Outcome:
 
 
 def _close(a: float | None, b: float | None) -> bool:
-    return (
-        (a is None and b is None) or (a is not None and b is not None and abs(a - b) <= TOLERANCE_M)
+    return (a is None and b is None) or (
+        a is not None and b is not None and abs(a - b) <= TOLERANCE_M
     )
-
-
-def _done(fn: Callable[[], StrikePlan]) -> Future[StrikePlan]:
-    fut: Future[StrikePlan] = Future()
-    try:
-        fut.set_result(fn())
-    except Exception as exc:  # the live run saw the same failure
-        fut.set_exception(exc)
-    return fut
 
 
 def _gate(records: list[dict[str, Any]]) -> Callable[[str, int, float], bool]:
@@ -120,7 +112,7 @@ def replay(
     if not records:
         raise record.ParseError(f"{path}: empty log")
     cfg = config.load(None, {**records[0]["config"], "record_dir": None}, environ={})
-    world = World(cfg, library, characters, planner, _done, 0.0)
+    world = World(cfg, library, characters, functools.partial(run_now, planner), 0.0)
     world.gate = _gate(records)
     out = Outcome()
     for rec in records[1:]:

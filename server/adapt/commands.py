@@ -19,8 +19,12 @@ from server.search.clips import ORDERS
 
 def _configure_strike(p: argparse.ArgumentParser) -> None:
     p.add_argument("--order", required=True, choices=ORDERS)
-    p.add_argument("--target", required=True, type=search_commands._target,
-                   help="X,Y,Z metres, world (fighter at the origin facing +Z)")
+    p.add_argument(
+        "--target",
+        required=True,
+        type=search_commands._target,
+        help="X,Y,Z metres, world (fighter at the origin facing +Z)",
+    )
     p.add_argument("--character", default=characters.DEFAULT_CHARACTER)
     p.add_argument("--db", help="database file (default: the built-in library, in memory)")
     p.add_argument("--motions", help="folder of the database's BVH files (default: built-in)")
@@ -47,12 +51,16 @@ def strike_report(args: argparse.Namespace) -> dict[str, object]:
     hit = gpos[m.skeleton.index(joint)]
     support = ("LeftToeBase", "RightToeBase")[out.support]
     return {
-        "clip": res.clip, "character": char.name, "effector_joint": joint,
-        "support_joint": support, "contact_frame": out.contact_frame,
+        "clip": res.clip,
+        "character": char.name,
+        "effector_joint": joint,
+        "support_joint": support,
+        "contact_frame": out.contact_frame,
         "effector_at_contact_m": [round(float(v), 6) for v in hit],
         "target_m": [float(v) for v in args.target],
         "error_m": round(float(np.linalg.norm(hit - args.target)), 6),
-        "reachable": bool(out.strike.reachable), "search_ms": round((t1 - t0) * 1e3, 3),
+        "reachable": bool(out.strike.reachable),
+        "search_ms": round((t1 - t0) * 1e3, 3),
         # adaptation alone (scale, feet, constraint solve), not loading, guard or blending
         "adapt_us_per_frame": round(out.adapt_s * 1e6 / max(out.strike.lrot.shape[0], 1), 1),
     }
@@ -64,8 +72,10 @@ def _run_strike(args: argparse.Namespace) -> int:
         print(json.dumps(report, indent=2))
     else:
         reach = "" if report["reachable"] else " (out of reach: closest pose)"
-        print(f"{report['clip']} on {report['character']}: error {report['error_m']} m "
-              f"at frame {report['contact_frame']}{reach} -> {args.out}")
+        print(
+            f"{report['clip']} on {report['character']}: error {report['error_m']} m "
+            f"at frame {report['contact_frame']}{reach} -> {args.out}"
+        )
     return 0
 
 
@@ -84,7 +94,11 @@ def _run_bench(args: argparse.Namespace) -> int:
 
 
 COMMANDS = [
-    Command(("strike",), "search and adapt a strike offline, write the BVH",
-            _configure_strike, _run_strike),
+    Command(
+        ("strike",),
+        "search and adapt a strike offline, write the BVH",
+        _configure_strike,
+        _run_strike,
+    ),
     Command(("bench", "adapt"), "benchmark the motion adaptation", _configure_bench, _run_bench),
 ]

@@ -88,7 +88,8 @@ class Posed:
     def take(self, index: Index | slice) -> Posed:
         """The poses at ``index`` along the axis just before the joints (frames)."""
         return Posed(
-            self.gpos_m[..., index, :, :], self.rot_m[..., index, :, :, :],
+            self.gpos_m[..., index, :, :],
+            self.rot_m[..., index, :, :, :],
             self.swivel[..., index, :, :],
         )
 
@@ -154,8 +155,9 @@ def _limbs(rep: Rep, body: Body, gpos: Array, rot: Array, ankles: Array) -> Arra
     a_m, b_m = body.limb_m()
     frames = rot[..., bd.LIMB_FRAME, :, :]
     root = gpos[..., bd.LIMB_ROOT, :]
-    wrists = root[..., :2, :] + vec.apply(frames[..., :2, :, :], rep.limb_l[..., :2, :]) * (
-        (a_m + b_m)[..., :2, None]
+    wrists = (
+        root[..., :2, :]
+        + vec.apply(frames[..., :2, :, :], rep.limb_l[..., :2, :]) * ((a_m + b_m)[..., :2, None])
     )
     ends, _ = limb.reach(root, np.concatenate((wrists, ankles), axis=-2), a_m, b_m)
     swivel = limb.swivel_dir(vec.unit(ends - root), rep.limb_alpha, swivel_refs_mat(frames))

@@ -125,9 +125,7 @@ def _swing(
     return vec.mat_axis_angle(w / np.maximum(sin_vt, 1e-300)[..., None], theta), theta
 
 
-def _iterate(
-    p: Posed, body: Body, c: Chain, target: Array
-) -> tuple[Array, Array, Array, Array]:
+def _iterate(p: Posed, body: Body, c: Chain, target: Array) -> tuple[Array, Array, Array, Array]:
     """The inner and outer part rotations (world matrices, about their rest pivots)
     and their angles.
 
@@ -173,8 +171,7 @@ def _turn(g: Array, r: Array, joints: Index, pivot: Array, to: Array, m: Array) 
     r[..., joints, :, :] = m1 @ r[..., joints, :, :]
 
 
-def _apply(p: Posed, body: Body, c: Chain, target: Array, m_i: Array | None, m_o: Array
-           ) -> Posed:
+def _apply(p: Posed, body: Body, c: Chain, target: Array, m_i: Array | None, m_o: Array) -> Posed:
     g, r = p.gpos_m.copy(), p.rot_m.copy()
     k = c.limb
     swivel = p.swivel.copy()
@@ -207,6 +204,7 @@ def solve(p: Posed, body: Body, order: str, target_m: Array) -> Solved:
     res = vec.norm(out.gpos_m[..., c.effector, :] - target)
     parts = 1 + (th_i > 1e-9).astype(np.int64) + (th_o > 1e-9)
     return Solved(out, res, res < REACHED_M, parts.astype(np.int64))
+
 
 def displacement_weights(n_frames: int, start: int, contact: int, end: int) -> Array:
     """``(F,)`` weight of d(t_c) at each frame: 0 before ``start``, a minimum-jerk ramp

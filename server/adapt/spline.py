@@ -72,8 +72,6 @@ def resampling(u: Array, lengths_m: Array) -> Array:
 def _resampling(
     u: bytes, u_shape: tuple[int, ...], lengths: bytes, l_shape: tuple[int, ...]
 ) -> Array:
-    w = weights(
-        np.frombuffer(u).reshape(u_shape), knots(np.frombuffer(lengths).reshape(l_shape))
-    )
+    w = weights(np.frombuffer(u).reshape(u_shape), knots(np.frombuffer(lengths).reshape(l_shape)))
     w.flags.writeable = False
     return w

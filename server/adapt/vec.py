@@ -121,9 +121,17 @@ def mat_of_quat(q: Array) -> Array:
     xx, yy, zz = x * x, y * y, z * z
     xy, xz, yz, xw, yw, zw = x * y, x * z, y * z, x * w, y * w, z * w
     m = np.stack(
-        (1 - 2 * (yy + zz), 2 * (xy - zw), 2 * (xz + yw),
-         2 * (xy + zw), 1 - 2 * (xx + zz), 2 * (yz - xw),
-         2 * (xz - yw), 2 * (yz + xw), 1 - 2 * (xx + yy)),
+        (
+            1 - 2 * (yy + zz),
+            2 * (xy - zw),
+            2 * (xz + yw),
+            2 * (xy + zw),
+            1 - 2 * (xx + zz),
+            2 * (yz - xw),
+            2 * (xz - yw),
+            2 * (yz + xw),
+            1 - 2 * (xx + yy),
+        ),
         axis=-1,
     )
     return m.reshape(*q.shape[:-1], 3, 3)
@@ -142,10 +150,24 @@ def quat_of_mat(m: Array) -> Array:
     a, b, c = m21 - m12, m02 - m20, m10 - m01
     d, e, f = m01 + m10, m02 + m20, m12 + m21
     rows = np.stack(
-        (1 + m00 - m11 - m22, d, e, a,
-         d, 1 - m00 + m11 - m22, f, b,
-         e, f, 1 - m00 - m11 + m22, c,
-         a, b, c, 1 + m00 + m11 + m22),
+        (
+            1 + m00 - m11 - m22,
+            d,
+            e,
+            a,
+            d,
+            1 - m00 + m11 - m22,
+            f,
+            b,
+            e,
+            f,
+            1 - m00 - m11 + m22,
+            c,
+            a,
+            b,
+            c,
+            1 + m00 + m11 + m22,
+        ),
         axis=-1,
     ).reshape(*m.shape[:-2], 4, 4)
     k = np.argmax(np.diagonal(rows, axis1=-2, axis2=-1), axis=-1)

@@ -217,6 +217,36 @@ def _posture(pose_root: Pose, character: Character) -> NDArray[np.float64]:
     return features.posture(skel, pose_root[1], lpos, character.height_m)
 
 
+@dataclass(frozen=True, eq=False)
+class PlanRequest:
+    """One job for a planner, picklable so it can cross to a planning process.
+
+    kind: ``"plan"`` (order, target_root_m, pose_root, character), ``"replan"`` (plan,
+    character) or ``"warm_up"`` (character, pose_root).
+    """
+
+    kind: str
+    character: Character
+    order: str = ""
+    target_root_m: NDArray[np.float64] | None = None
+    pose_root: Pose | None = None
+    plan: StrikePlan | None = None
+
+    def run(self, planner: Planner) -> StrikePlan | None:
+        """Carry the job out on ``planner`` (in whichever thread or process holds it)."""
+        if self.kind == "plan":
+            assert self.target_root_m is not None and self.pose_root is not None
+            return planner.plan(self.order, self.target_root_m, self.pose_root, self.character)
+        if self.kind == "replan":
+            assert self.plan is not None
+            return planner.replan(self.plan, self.character)
+        if self.kind == "warm_up":
+            assert self.pose_root is not None
+            planner.warm_up(self.character, self.pose_root)
+            return None
+        raise ValueError(f"unknown planning job {self.kind!r}")
+
+
 def builtin_planner(search: query.SearchConfig | None = None) -> Planner:
     """A planner over a database built in memory from the built-in library."""
     from server.adapt import offline

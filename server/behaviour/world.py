@@ -23,7 +23,7 @@ from protocol.messages import Event
 from server.behaviour import locomotion, views
 from server.behaviour.clips import ClipLibrary
 from server.behaviour.fighter import Fighter, State
-from server.behaviour.strike import Planner, StrikePlan
+from server.behaviour.strike import PlanRequest, StrikePlan
 from server.behaviour.tracking import HeadTracker
 from server.config import Config
 from server.input.samples import MarkersSample, PoseSample
@@ -32,7 +32,7 @@ from server.motion.characters import Character
 
 HIT_RADIUS_M = 0.12  # the strike point within this of the real head at contact: a hit
 ORDERS = ("kick-left", "kick-right", "punch-left", "punch-right")
-Submit = Callable[[Callable[[], StrikePlan]], "Future[StrikePlan]"]
+Submit = Callable[[PlanRequest], "Future[StrikePlan]"]
 
 
 @dataclass(frozen=True)
@@ -67,7 +67,6 @@ class World:
         cfg: Config,
         library: ClipLibrary,
         characters: dict[str, Character],
-        planner: Planner,
         submit: Submit,
         now_s: float = 0.0,
     ) -> None:
@@ -75,7 +74,6 @@ class World:
         self.library = library
         self.characters = characters
         self.submit = submit
-        self.planner = planner
         # Replays of a recorded session start strikes and swaps at the recorded ticks only.
         self.gate: Callable[[str, int, float], bool] = lambda _kind, _fid, _now: True
         self.tracker = HeadTracker(cfg.tracking)
@@ -142,7 +140,7 @@ class World:
         """Plan in the frame the strike will start from (a step in progress finishes first)."""
         target_root = fighter.to_root_frame(pending.target_m)
         character, pose, order = fighter.character, fighter.pose_root(now_s), pending.order
-        pending.future = self.submit(lambda: self.planner.plan(order, target_root, pose, character))
+        pending.future = self.submit(PlanRequest("plan", character, order, target_root, pose))
         pending.planned_s = now_s
 
     def preparing(self, fighter_id: int) -> bool:
@@ -178,7 +176,7 @@ class World:
         if plan is not None and fid not in self._pending:
             # Mid-strike: the same strike, re-adapted to the new body (the switch cross-fades).
             character = fighter.character
-            self._replans[fid] = self.submit(lambda: self.planner.replan(plan, character))
+            self._replans[fid] = self.submit(PlanRequest("replan", character, plan=plan))
         self._skeleton_changed.append(fid)
         self._events.append(
             Event("character_changed", now_s, fighter_id=fid, extra={"character": name})

@@ -62,11 +62,32 @@ def test_kill_minus_nine_loses_at_most_the_last_second(tmp_path: Path) -> None:
         t_server = httpx.get(f"http://127.0.0.1:{remote.http_port}/api/state").json()[
             "server_time_s"
         ]
+        children = _children(remote.process.pid)
+        assert children, "the server plans strikes in a process of its own"
         os.kill(remote.process.pid, signal.SIGKILL)
         remote.process.wait(5)
+    # Its planning process notices and stops by itself.
+    deadline = time.monotonic() + 5
+    while any(Path(f"/proc/{pid}").exists() for pid in children) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(Path(f"/proc/{pid}").exists() for pid in children), "orphan planning process"
     logs = list(tmp_path.glob("session-*.jsonl"))
     assert len(logs) == 1
     ticks = [r["t"] for r in record.read(logs[0]) if r["k"] == "tick"]
     heads = [r for r in record.read(logs[0]) if r["k"] == "head"]
     assert heads, "the simulated user's head samples are in the log"
     assert ticks[-1] >= t_server - 1.0, (ticks[-1], t_server)
+
+
+def _children(pid: int) -> list[int]:
+    """Processes whose parent is ``pid`` (from /proc)."""
+    out = []
+    for status in Path("/proc").glob("[0-9]*/status"):
+        try:
+            text = status.read_text()
+        except OSError:
+            continue
+        ppid = next((ln.split()[1] for ln in text.splitlines() if ln.startswith("PPid:")), "")
+        if ppid == str(pid):
+            out.append(int(status.parent.name))
+    return out

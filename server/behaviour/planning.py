@@ -1,0 +1,78 @@
+"""Where strike planning runs: a process of its own, a thread, or (for replays) inline.
+
+A planner in a process of its own (the paper also searched in a separate process)
+never takes the interpreter lock from the tick: a 5 ms plan in a thread of the server
+process becomes 10-15 ms of wall time under the lock's 5 ms switch interval, and
+delays the tick's wake-ups. The process is started with ``spawn`` (a fork of a
+process with running threads can deadlock) and builds its own planner from the
+configuration, so only ``PlanRequest`` and ``StrikePlan`` values cross the pipe.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing
+import os
+import threading
+import time
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
+from typing import Any, cast
+
+from server import config
+from server.behaviour.strike import Planner, PlanRequest, StrikePlan, make_planner
+
+_PLANNER: Planner | None = None  # the planner of this process, when it is a planning process
+
+
+def _start_process(cfg_values: dict[str, Any], parent_pid: int) -> None:
+    global _PLANNER
+    threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True).start()
+    _PLANNER = make_planner(config.load(None, cfg_values, environ={}))
+
+
+def _exit_with_parent(parent_pid: int) -> None:
+    """A server killed with -9 cannot stop its planning process: it stops itself."""
+    while os.getppid() == parent_pid:
+        time.sleep(0.5)
+    os._exit(0)
+
+
+def _run_in_process(request: PlanRequest) -> StrikePlan | None:
+    assert _PLANNER is not None, "the planning process has no planner"
+    return request.run(_PLANNER)
+
+
+class PlanningWorker:
+    """Runs ``PlanRequest`` jobs one at a time, off the tick."""
+
+    def __init__(self, cfg: config.Config, planner: Planner | None = None) -> None:
+        """``planner``: plan in a thread of this process with it; None: in a planning process."""
+        self._planner = planner
+        self._executor: Executor
+        if planner is None:
+            values = {**dataclasses.asdict(cfg), "record_dir": ""}
+            self._executor = ProcessPoolExecutor(
+                max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                initializer=_start_process, initargs=(values, os.getpid()),
+            )  # fmt: skip
+        else:
+            self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="strike-planner")
+
+    def submit(self, request: PlanRequest) -> Future[StrikePlan]:
+        # A warm-up job's future holds None; every other job's holds its StrikePlan.
+        if self._planner is None:
+            return cast("Future[StrikePlan]", self._executor.submit(_run_in_process, request))
+        return cast("Future[StrikePlan]", self._executor.submit(request.run, self._planner))
+
+    def shutdown(self) -> None:
+        self._executor.shutdown(wait=False, cancel_futures=True)
+
+
+def run_now(planner: Planner, request: PlanRequest) -> Future[StrikePlan]:
+    """The job done at once, as a finished future (replays and tests: no thread timing)."""
+    future: Future[StrikePlan] = Future()
+    try:
+        future.set_result(cast(StrikePlan, request.run(planner)))
+    except Exception as exc:  # the live run saw the same failure
+        future.set_exception(exc)
+    return future
