@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
-from concurrent.futures import Future
 
 import numpy as np
 import pytest
@@ -12,7 +12,7 @@ from bench.live import library, planner
 from protocol import frame as wire
 from server import config
 from server.behaviour.fighter import State
-from server.behaviour.strike import StrikePlan
+from server.behaviour.planning import run_now
 from server.behaviour.world import World
 from server.input.samples import PoseSample
 from server.motion import characters
@@ -21,15 +21,9 @@ DT = 1 / 60
 Q = np.array([0.0, 0.0, 0.0, 1.0])
 
 
-def _now(fn: Callable[[], StrikePlan]) -> Future[StrikePlan]:
-    fut: Future[StrikePlan] = Future()
-    fut.set_result(fn())
-    return fut
-
-
 def make_world(**overrides: object) -> World:
     cfg = config.load(None, {"record_dir": "", **overrides}, environ={})
-    return World(cfg, library(), characters.library(), planner(), _now, 0.0)
+    return World(cfg, library(), characters.library(), functools.partial(run_now, planner()), 0.0)
 
 
 def run(
@@ -173,7 +167,9 @@ def test_a_capture_database_drives_the_fighter_like_the_built_in_one(tmp_path: o
     cfg = config.load(
         None, {"record_dir": "", "database": str(path), "motions_dir": str(folder)}, environ={}
     )
-    w = World(cfg, library(), characters.library(), make_planner(cfg), _now, 0.0)
+    w = World(
+        cfg, library(), characters.library(), functools.partial(run_now, make_planner(cfg)), 0.0
+    )
     head = still((0.1, 1.55, 0.2))
     settle(w, head)
     out = run(
