@@ -15,9 +15,10 @@ VARIANTS_NOTE = (
     "representation, no foot planting, no constraint solving; its error is the strike point's "
     "closest approach over the strike (kinder than at the annotated contact). Search without "
     "eq. 1: the target is not brought to the actor's size (`query.search` given the actor's "
-    'height), the rest of the pipeline unchanged. "Chosen clip\'s miss before adaptation": '
-    "the chosen clip played as is on the character (the naive retarget of that choice): what "
-    "the solver makes up.\n"
+    'height), the rest of the pipeline unchanged. "Chosen clip\'s miss before solving": the '
+    "chosen clip scaled onto the character by the morphology-independent representation, no "
+    "foot planting, no constraint solving, closest approach to the target: what the solver "
+    "makes up (the naive row repeats the eq.-1 choice's).\n"
 )
 PAPER = {"order_to_search": "3 ms", "search": "0.28 s", "handoff": "40 ms",
          "scale": "88 us", "three": "515 us", "worst": "1240 us", "rate": "25-30 Hz"}  # fmt: skip

@@ -13,6 +13,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
+from matplotlib.ticker import NullFormatter
 
 VARIANT_LABELS = {"adapted": "this pipeline", "no_eq1": "search without eq. 1",
                   "naive": "naive retarget"}  # fmt: skip
@@ -134,6 +135,7 @@ def latency_cdfs(lat: dict[str, Any], path: Path) -> str:
     b.axvline(323, color="gray", ls=":", label="paper: about 323 ms")
     for ax in (a, b):
         ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())  # narrow decades: no crowded labels
         ax.set_xlabel("ms (log)")
         ax.set_ylabel("share of samples")
         ax.grid(alpha=0.3)
