@@ -83,12 +83,18 @@ async def _orders(live: Remote, seconds: float) -> list[tuple[float, str]]:
     return times
 
 
-async def _settled(http: httpx.AsyncClient, timeout_s: float = 10.0) -> None:
-    """Wait until the fighter has walked into range and stands in guard."""
+async def _settled(http: httpx.AsyncClient, timeout_s: float = 20.0) -> None:
+    """Wait until strike planning is warm and the fighter stands in guard, in range."""
     end = time.monotonic() + timeout_s
     while time.monotonic() < end:
         f = (await http.get("/api/state")).json()["fighters"][0]
-        if f["state"] == "guard" and f["distance_m"] is not None and f["distance_m"] < 1.0:
+        ready = (await http.get("/api/health")).json()["planner_ready"]
+        if (
+            ready
+            and f["state"] == "guard"
+            and f["distance_m"] is not None
+            and f["distance_m"] < 1.0
+        ):
             return
         await asyncio.sleep(0.1)
 

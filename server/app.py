@@ -71,6 +71,7 @@ class Server:
         self.planning = PlanningWorker(cfg, planner)
         self.world = World(cfg, library, characters, self._submit, 0.0)
         self._loop: asyncio.AbstractEventLoop | None = None
+        self._warm_ups: list[Future[StrikePlan]] = []
         self.stream = Broadcaster()
         self.supervisors = Broadcaster()
         self._samples: deque[PoseSample] = deque(maxlen=4096)
@@ -132,6 +133,11 @@ class Server:
         if loop is not None:
             future.add_done_callback(lambda _f: loop.call_soon_threadsafe(self._extra_tick))
         return future
+
+    @property
+    def planner_ready(self) -> bool:
+        """Whether strike planning has started and run every order once (warm caches)."""
+        return bool(self._warm_ups) and all(f.done() for f in self._warm_ups)
 
     def _extra_tick(self) -> None:
         try:
@@ -210,7 +216,9 @@ class Server:
         for fighter in self.world.fighters.values():
             # Strike planning's first call builds caches; do it before anyone orders.
             pose = fighter.pose_root(0.0)
-            self.planning.submit(PlanRequest("warm_up", fighter.character, pose_root=pose))
+            self._warm_ups.append(
+                self.planning.submit(PlanRequest("warm_up", fighter.character, pose_root=pose))
+            )
         await self._start_edges()
         self._tasks.append(asyncio.create_task(self._tick_loop(), name="tick"))
         if self.cfg.replay_enabled:

@@ -187,6 +187,7 @@ def _health(server: Server, window_s: float) -> dict[str, Any]:
     slots = list(server.stream.clients)
     return {
         "status": "ok",
+        "planner_ready": server.planner_ready,
         "ticks": server.ticks,
         "rate_hz": server.cfg.rate_hz,
         "tick_late_p50_ms": float(np.median(late)) if late.size else None,

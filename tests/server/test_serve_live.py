@@ -227,6 +227,10 @@ def test_state_and_health() -> None:
         assert state["fighters"][0]["character"] == "master"
         health = httpx.get(f"{base}/api/health").json()
         assert health["ticks"] > 5 and health["status"] == "ok"
+        deadline = time.monotonic() + 20  # strike planning warms up (every order once) at start
+        while not httpx.get(f"{base}/api/health").json()["planner_ready"]:
+            assert time.monotonic() < deadline, "strike planning never got ready"
+            time.sleep(0.1)
         schema = httpx.get(f"{base}/openapi.json").json()
         assert "/api/orders" in schema["paths"]
         json.dumps(state)
