@@ -34,12 +34,14 @@ _AUTH = {"Authorization": "Bearer test-token"}
 PAPER_ORDER_TO_STRIKE_MS = 323.0
 
 
-async def _viewer(
+async def viewer(
     port: int,
     sink: list[tuple[float, wire.Frame]] | None,
     stop: asyncio.Event,
     starts_ms: list[float] | None = None,
 ) -> None:
+    """A stream viewer until ``stop``: decoded frames into ``sink`` with their arrival time,
+    and each strike's server-side ``latency_ms`` into ``starts_ms`` (either may be None)."""
     async with websockets.connect(f"ws://127.0.0.1:{port}/ws/stream", compression=None) as ws:
         while not stop.is_set():
             try:
@@ -137,7 +139,7 @@ async def _measure(live: Remote, seconds: float, clients: int) -> dict[str, Any]
     starts: list[float] = []
     viewers = [
         asyncio.create_task(
-            _viewer(live.http_port, frames if i == 0 else None, stop, starts if i == 0 else None)
+            viewer(live.http_port, frames if i == 0 else None, stop, starts if i == 0 else None)
         )
         for i in range(clients)
     ]

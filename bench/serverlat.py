@@ -21,10 +21,10 @@ from typing import Any
 
 import httpx
 import numpy as np
-import websockets
 from pythonosc.udp_client import SimpleUDPClient
 
 from bench import stats
+from bench.latency import viewer
 from bench.live import Remote, subprocess_server
 from protocol import frame as wire
 
@@ -33,17 +33,6 @@ HEAD = (0.0, 1.6, 0.0)
 AUTH = {"Authorization": "Bearer test-token"}
 ORDERS = ("punch-left", "punch-right", "kick-left", "kick-right")
 Frames = list[tuple[float, wire.Frame]]
-
-
-async def _viewer(port: int, sink: Frames | None, stop: asyncio.Event) -> None:
-    async with websockets.connect(f"ws://127.0.0.1:{port}/ws/stream", compression=None) as ws:
-        while not stop.is_set():
-            try:
-                data = await asyncio.wait_for(ws.recv(), timeout=0.2)
-            except TimeoutError:
-                continue
-            if sink is not None and isinstance(data, bytes):
-                sink.append((time.monotonic(), wire.decode_frame(data)))
 
 
 async def _heads(live: Remote, sent: dict[int, float], stop: asyncio.Event) -> None:
@@ -102,7 +91,7 @@ async def _measure(live: Remote, seconds: float, clients: int, every_s: float) -
     frames: Frames = []
     sent: dict[int, float] = {}
     stop, stop_heads = asyncio.Event(), asyncio.Event()
-    views = [asyncio.create_task(_viewer(live.http_port, frames if i == 0 else None, stop))
+    views = [asyncio.create_task(viewer(live.http_port, frames if i == 0 else None, stop))
              for i in range(clients)]  # fmt: skip
     heads = asyncio.create_task(_heads(live, sent, stop_heads))
     await asyncio.sleep(0.5)

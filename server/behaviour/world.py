@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from protocol import frame as wire
-from protocol.messages import Event
+from protocol.messages import ORDERS, Event
 from server.behaviour import locomotion, views
 from server.behaviour.clips import ClipLibrary
 from server.behaviour.fighter import Fighter, State
@@ -31,7 +31,6 @@ from server.motion import quat
 from server.motion.characters import Character
 
 HIT_RADIUS_M = 0.12  # the strike point within this of the real head at contact: a hit
-ORDERS = ("kick-left", "kick-right", "punch-left", "punch-right")
 Submit = Callable[[PlanRequest], "Future[StrikePlan]"]
 
 

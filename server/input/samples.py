@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from protocol.messages import ORDERS
+
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
-
-ORDERS = ("kick-left", "kick-right", "punch-left", "punch-right")
 
 
 def _frozen_array(
