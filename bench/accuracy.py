@@ -40,17 +40,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from server.adapt import body as bd
-from server.adapt import decode as dc
-from server.adapt import offline
-from server.adapt import representation as rp
-from server.behaviour import locomotion
-from server.library import catalog
-from server.motion import characters, humanoid, kinematics, quat
-from server.search import commands as search_commands
-from server.search import query
-from server.search.clips import ORDERS
-from server.search.database import Database
+from sparring.server.adapt import body as bd
+from sparring.server.adapt import decode as dc
+from sparring.server.adapt import offline
+from sparring.server.adapt import representation as rp
+from sparring.server.behaviour import locomotion
+from sparring.server.library import catalog
+from sparring.server.motion import characters, humanoid, kinematics, quat
+from sparring.server.search import commands as search_commands
+from sparring.server.search import query
+from sparring.server.search.clips import ORDERS
+from sparring.server.search.database import Database
 
 F64 = NDArray[np.float64]
 VARIANTS = ("adapted", "no_eq1", "naive")

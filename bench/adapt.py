@@ -6,7 +6,7 @@ abdomen are needed, 1240 us worst case (unreachable). The issue's targets: 100
 characters adapted in one tick <= 5 ms in total (<= 50 us per character-frame) and
 a worst-case constraint solve <= 1 ms. Every figure is a median and p99 over
 repeated calls in one run, with its ratio to the same-run numpy baseline of
-``bench.stats`` (these machines are shared: compare ratios across runs, not
+``sparring.bench.stats`` (these machines are shared: compare ratios across runs, not
 microseconds). The naive baseline copies the actor's joint angles and root path
 onto the character; its hit error (and support-foot drift) is what the
 representation and the solver remove.
@@ -22,13 +22,13 @@ from typing import Any
 
 import numpy as np
 
-from bench import stats
-from server.adapt import body as bd
-from server.adapt import decode as dc
-from server.adapt import feet, pipeline, solve
-from server.adapt import representation as rp
-from server.library import catalog
-from server.motion import characters, kinematics
+from sparring.bench import stats
+from sparring.server.adapt import body as bd
+from sparring.server.adapt import decode as dc
+from sparring.server.adapt import feet, pipeline, solve
+from sparring.server.adapt import representation as rp
+from sparring.server.library import catalog
+from sparring.server.motion import characters, kinematics
 
 PAPER_US = {"scale_feet": 88.0, "limb_only": 88.0, "three_parts": 515.0, "unreachable": 1240.0}
 TARGET = {"tick_100_ms": 5.0, "per_character_frame_us": 50.0, "worst_solve_us": 1000.0}

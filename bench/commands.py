@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from server.cli import Command
+from sparring.server.cli import Command
 
 
 def _configure_all(p: argparse.ArgumentParser) -> None:
@@ -17,9 +17,9 @@ def _configure_all(p: argparse.ArgumentParser) -> None:
 def _run_all(args: argparse.Namespace) -> int:
     import logging
 
-    from bench import report
+    from sparring.bench import report
 
-    logging.getLogger("bench.report").setLevel(logging.INFO)
+    logging.getLogger("sparring.bench.report").setLevel(logging.INFO)
     settings = report.Settings.tiny() if args.tiny else report.Settings()
     path = report.run_all(settings, args.out or report.DEFAULT_OUT)
     print(path)
@@ -31,7 +31,7 @@ def _configure_report(p: argparse.ArgumentParser) -> None:
 
 
 def _run_report(args: argparse.Namespace) -> int:
-    from bench import report
+    from sparring.bench import report
 
     print(report.render(args.out or report.DEFAULT_OUT))
     return 0

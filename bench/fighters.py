@@ -24,14 +24,14 @@ from typing import Any, cast
 
 import numpy as np
 
-from bench import stats
-from bench.live import library, planner
-from server import config
-from server.behaviour.fighter import State
-from server.behaviour.strike import PlanRequest, StrikePlan
-from server.behaviour.world import ORDERS, World
-from server.input.samples import PoseSample
-from server.motion import characters
+from sparring.bench import stats
+from sparring.bench.live import library, planner
+from sparring.server import config
+from sparring.server.behaviour.fighter import State
+from sparring.server.behaviour.strike import PlanRequest, StrikePlan
+from sparring.server.behaviour.world import ORDERS, World
+from sparring.server.input.samples import PoseSample
+from sparring.server.motion import characters
 
 RATE_HZ = 60.0
 BUDGET_MS = 1e3 / RATE_HZ

@@ -23,9 +23,9 @@ import numpy as np
 from matplotlib.axes import Axes
 from numpy.typing import NDArray
 
-from bench import accuracy
-from server.adapt import offline
-from server.motion import characters, kinematics
+from sparring.bench import accuracy
+from sparring.server.adapt import offline
+from sparring.server.motion import characters, kinematics
 
 F64 = NDArray[np.float64]
 PAIR = ("kid", "giant")

@@ -24,9 +24,9 @@ import numpy as np
 import websockets
 from pythonosc.udp_client import SimpleUDPClient
 
-from bench import stats
-from bench.live import Remote, subprocess_server
-from protocol import frame as wire
+from sparring.bench import stats
+from sparring.bench.live import Remote, subprocess_server
+from sparring.protocol import frame as wire
 
 _TAG_M = 1e-5  # x offset per head sample: 1200 samples move the head 1.2 cm
 _HEAD = np.array([0.0, 1.6, 0.0])

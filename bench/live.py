@@ -14,10 +14,10 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-from server import app, config
-from server.behaviour.clips import ClipLibrary, builtin_library
-from server.behaviour.strike import Planner, builtin_planner
-from server.motion import characters
+from sparring.server import app, config
+from sparring.server.behaviour.clips import ClipLibrary, builtin_library
+from sparring.server.behaviour.strike import Planner, builtin_planner
+from sparring.server.motion import characters
 
 _CACHE: dict[str, object] = {}
 
@@ -130,7 +130,7 @@ def subprocess_server(
     cmd = [
         sys.executable,
         "-m",
-        "server.cli",
+        "sparring.server.cli",
         "serve",
         "--http-port",
         str(http),

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from bench.plots import VARIANT_LABELS
+from sparring.bench.plots import VARIANT_LABELS
 
 R = dict[str, Any]
 VARIANTS_NOTE = (
@@ -73,7 +73,7 @@ def _rate_row(lat: R, sl: R) -> list[str]:
         f"{_n(lat.get('rate_hz'))} Hz tick; {_n(rate)} Hz at a viewer ({n} connected)",
         f"tick lateness p50 {_n(tick.get('p50_ms'))} ms, p99 {_n(tick.get('p99_ms'))} ms",
         _n(tick.get("runs")), "-",
-        "`bench.serverlat` frame intervals; `sparring bench latency` tick deadlines",
+        "`sparring.bench.serverlat` frame intervals; `sparring bench latency` tick deadlines",
     ]  # fmt: skip
 
 
@@ -125,7 +125,8 @@ def machine(meta: R) -> str:
         f"`{meta['settings']['name']}`\n"
         f"- load average (1, 5, 15 min) at start {meta['load_average_start']}, at end "
         f"{meta['load_average_end']}: the machine is shared, so read the ratios to the "
-        "same-run baseline (a 64x64 numpy SVD, `bench.stats.baseline_s`) across runs, not the "
+        "same-run baseline (a 64x64 numpy SVD, `sparring.bench.stats.baseline_s`) across runs, "
+        "not the "
         "raw times\n"
     )
 
@@ -146,7 +147,7 @@ def search(s: R, png: str) -> str:
         + _table(head, rows)
         + f"\nPaper: {_n(s['paper_s'] * 1e3)} ms per search (16 clips, Pentium 4). "
         f"Targets set by the search issue: {s['targets']}. Larger libraries are perturbed, "
-        "mirrored, time-warped copies of the built-in clips (`bench.search_synth`).\n"
+        "mirrored, time-warped copies of the built-in clips (`sparring.bench.search_synth`).\n"
     )
 
 
@@ -226,7 +227,8 @@ def server(lat: R, sl: R, pngs: dict[str, str]) -> str:
     return (f"`sparring bench latency` ({lat['clients']} viewers, {_n(lat['seconds'])} s at "
             f"{_n(lat['rate_hz'])} Hz):\n\n" +
             _table(["measure", "p50 ms", "p99 ms", "runs", "target p99 ms", "met"], summ) +
-            f"\nOne fresh server per viewer count ({_n(sl['seconds'])} s each, `bench.serverlat`)"
+            f"\nOne fresh server per viewer count ({_n(sl['seconds'])} s each, "
+            "`sparring.bench.serverlat`)"
             ":\n\n" + _table(head, rows) +
             f"\n![latency]({pngs['latency']})\n![jitter]({pngs['jitter']})\n")  # fmt: skip
 

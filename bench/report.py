@@ -21,13 +21,13 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from bench import accuracy, fighters, filmstrip, markdown, plots, serverlat, stats
-from bench import adapt as bench_adapt
-from bench import latency as bench_latency
-from bench import search as bench_search
-from bench import soak as bench_soak
-from server.search import sources
-from server.search.clips import ORDERS
+from sparring.bench import accuracy, fighters, filmstrip, markdown, plots, serverlat, stats
+from sparring.bench import adapt as bench_adapt
+from sparring.bench import latency as bench_latency
+from sparring.bench import search as bench_search
+from sparring.bench import soak as bench_soak
+from sparring.server.search import sources
+from sparring.server.search.clips import ORDERS
 
 log = logging.getLogger(__name__)
 DEFAULT_OUT = Path(__file__).resolve().parent / "report"

@@ -22,10 +22,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bench import search_synth, stats
-from server.search import build, features, query
-from server.search.clips import ORDERS, ClipFeatures
-from server.search.database import Database
+from sparring.bench import search_synth, stats
+from sparring.server.search import build, features, query
+from sparring.server.search.clips import ORDERS, ClipFeatures
+from sparring.server.search.database import Database
 
 PAPER_S = 0.28
 TARGETS = {"p99_ms_1x": 1.0, "p99_ms_1000x": 10.0, "within_5pc_1000x": 0.95}
@@ -105,8 +105,8 @@ def measure(db: Database, s: Settings, n_exhaustive: int) -> dict[str, Any]:
 
 def posture_timing(n: int = 200) -> dict[str, float]:
     """Time of ``features.posture`` for the guard's frames on the default character."""
-    from server.library import catalog
-    from server.motion import characters
+    from sparring.server.library import catalog
+    from sparring.server.motion import characters
 
     char = characters.library()[characters.DEFAULT_CHARACTER]
     m = catalog.load_motion("guard")

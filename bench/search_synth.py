@@ -14,8 +14,8 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from server.search.clips import ClipFeatures
-from server.search.features import MIRROR
+from sparring.server.search.clips import ClipFeatures
+from sparring.server.search.features import MIRROR
 
 F64 = NDArray[np.float64]
 _OTHER = {"left": "right", "right": "left"}

@@ -1,8 +1,8 @@
 """Raw latency samples from a real server, for the report's CDFs and jitter table.
 
-``bench.latency`` gives the summaries (p50/p99 against targets); the report also needs
+``sparring.bench.latency`` gives the summaries (p50/p99 against targets); the report also needs
 every sample to draw distributions, and the same run repeated with 1, 10 and 20
-viewers. Same method as ``bench.latency``, measured here from the outside on the
+viewers. Same method as ``sparring.bench.latency``, measured here from the outside on the
 public surfaces only (OSC in, WebSocket frames out, ``/api/orders``, ``/api/health``):
 
 - head -> frame: each OSC head sample carries a unique x (sequence number times
@@ -23,10 +23,10 @@ import httpx
 import numpy as np
 from pythonosc.udp_client import SimpleUDPClient
 
-from bench import stats
-from bench.latency import viewer
-from bench.live import Remote, subprocess_server
-from protocol import frame as wire
+from sparring.bench import stats
+from sparring.bench.latency import viewer
+from sparring.bench.live import Remote, subprocess_server
+from sparring.protocol import frame as wire
 
 TAG_M = 1e-5
 HEAD = (0.0, 1.6, 0.0)

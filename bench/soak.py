@@ -13,7 +13,7 @@ idle phase of the same run, its RSS over time (``/proc/PID/status``; the bound h
 ``RSS_GROWTH_BOUND_MIB`` after warm-up), what the stream holds per client, flood packets
 sent / counted as rejected / dropped by the kernel (``/proc/net/udp``), and every order's
 answer (accepted, or refused with a reason) with its latency; medians and p99 with a ratio
-to ``bench.stats``'s baseline measured in the same run.
+to ``sparring.bench.stats``'s baseline measured in the same run.
 """
 
 from __future__ import annotations
@@ -34,10 +34,10 @@ import numpy as np
 import websockets
 from pythonosc.osc_message_builder import OscMessageBuilder
 
-from bench import stats
+from sparring.bench import stats
 
 if TYPE_CHECKING:
-    from bench.live import Remote
+    from sparring.bench.live import Remote
 
 TOKEN = "test-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
@@ -61,7 +61,7 @@ class Load:
     warmup_s: float = 3.0
 
 
-# -- the flood (its own process, `python -m bench.soak flood PORT PPS SECONDS`) ----------
+# -- the flood (its own process, `python -m sparring.bench.soak flood PORT PPS SECONDS`) ----------
 
 
 def _message(address: str, *args: Any) -> bytes:
@@ -249,7 +249,7 @@ async def _load(live: Remote, load: Load) -> Tally:
 
 def _start_flood(live: Remote, load: Load) -> subprocess.Popen[str]:
     duration = load.warmup_s + load.seconds
-    cmd = [sys.executable, "-m", "bench.soak", "flood", str(live.osc_port)]
+    cmd = [sys.executable, "-m", "sparring.bench.soak", "flood", str(live.osc_port)]
     cmd += [str(load.flood_pps), str(duration)]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
 
@@ -262,7 +262,9 @@ def _flood_counts(proc: subprocess.Popen[str]) -> tuple[int, int]:
 
 def measure(load: Load) -> dict[str, Any]:
     """Run the soak; the raw figures (see ``report`` for the summary)."""
-    from bench.live import subprocess_server  # here: the flood's process need not import it
+    from sparring.bench.live import (
+        subprocess_server,  # here: the flood's process need not import it
+    )
 
     with subprocess_server("--no-replay", "--rate-hz", str(load.rate_hz), token=TOKEN) as live:
         base_url = f"http://127.0.0.1:{live.http_port}"

@@ -1,6 +1,7 @@
 """asyncio client of the stream (ws://host:port/ws/stream), for render nodes and tests.
 
-It parses every message (protocol.messages for text, protocol.frame for binary), keeps the
+It parses every message (sparring.protocol.messages for text, sparring.protocol.frame for
+binary), keeps the
 latest frame and the current fighters, offers the messages in order as an async iterator,
 and reconnects with exponential back-off when the server goes away. A hello or frame of
 another protocol version is fatal: the client closes and the iterator (and run()) raise
@@ -26,10 +27,10 @@ from websockets.asyncio.client import connect
 from websockets.exceptions import InvalidURI, WebSocketException
 from websockets.uri import parse_uri
 
-from protocol import frame as wire
-from protocol import messages
-from protocol.frame import Frame
-from protocol.messages import Event, Fighter, Hello, SkeletonChange
+from sparring.protocol import frame as wire
+from sparring.protocol import messages
+from sparring.protocol.frame import Frame
+from sparring.protocol.messages import Event, Fighter, Hello, SkeletonChange
 
 log = logging.getLogger(__name__)
 

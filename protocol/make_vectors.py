@@ -1,4 +1,6 @@
-"""Write the protocol test vectors in protocol/vectors/ (run: python -m protocol.make_vectors).
+"""Write the protocol test vectors in protocol/vectors/.
+
+Run: ``python -m sparring.protocol.make_vectors``.
 
 The vectors are the contract between the Python codec and every other decoder (the JavaScript
 one in clients/web/src/protocol.js, native render nodes): exact bytes as hex, the decoded
@@ -18,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from protocol import messages as msg
-from protocol.frame import (
+from sparring.protocol import messages as msg
+from sparring.protocol.frame import (
     FIGHTER_HEADER_BYTES,
     HEADER_BYTES,
     FighterFrame,

@@ -23,24 +23,24 @@ from typing import Any
 
 import numpy as np
 
-from clients.tracker_replay import sender, synthetic
-from protocol import frame as wire
-from protocol import messages
-from server import record
-from server.behaviour.clips import ClipLibrary
-from server.behaviour.planning import PlanningWorker
-from server.behaviour.strike import Planner, PlanRequest, StrikePlan
-from server.behaviour.world import Answer, World
-from server.config import Config
-from server.input import calibration
-from server.input.dtrack_server import DTrackInput
-from server.input.osc_server import OscInput
-from server.input.rejects import RejectCounter
-from server.input.samples import CharacterCommand, MarkersSample, OrderCommand, PoseSample
-from server.input.vrpn import VrpnTrackerClient
-from server.motion.characters import Character
-from server.output.api import create_app
-from server.output.stream import Broadcaster
+from sparring.clients.tracker_replay import sender, synthetic
+from sparring.protocol import frame as wire
+from sparring.protocol import messages
+from sparring.server import record
+from sparring.server.behaviour.clips import ClipLibrary
+from sparring.server.behaviour.planning import PlanningWorker
+from sparring.server.behaviour.strike import Planner, PlanRequest, StrikePlan
+from sparring.server.behaviour.world import Answer, World
+from sparring.server.config import Config
+from sparring.server.input import calibration
+from sparring.server.input.dtrack_server import DTrackInput
+from sparring.server.input.osc_server import OscInput
+from sparring.server.input.rejects import RejectCounter
+from sparring.server.input.samples import CharacterCommand, MarkersSample, OrderCommand, PoseSample
+from sparring.server.input.vrpn import VrpnTrackerClient
+from sparring.server.motion.characters import Character
+from sparring.server.output.api import create_app
+from sparring.server.output.stream import Broadcaster
 
 logger = logging.getLogger(__name__)
 

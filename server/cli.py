@@ -17,12 +17,12 @@ from dataclasses import dataclass
 
 #: The modules that declare subcommands, in help order.
 COMMAND_MODULES = (
-    "server.motion.commands",
-    "server.library.commands",
-    "server.search.commands",
-    "server.adapt.commands",
-    "server.commands",
-    "bench.commands",
+    "sparring.server.motion.commands",
+    "sparring.server.library.commands",
+    "sparring.server.search.commands",
+    "sparring.server.adapt.commands",
+    "sparring.server.commands",
+    "sparring.bench.commands",
 )
 
 

@@ -8,11 +8,11 @@ import contextlib
 import json
 import logging
 
-from server import app, config, record
-from server.behaviour.clips import builtin_library
-from server.behaviour.strike import make_planner
-from server.cli import Command
-from server.motion import characters
+from sparring.server import app, config, record
+from sparring.server.behaviour.clips import builtin_library
+from sparring.server.behaviour.strike import make_planner
+from sparring.server.cli import Command
+from sparring.server.motion import characters
 
 logger = logging.getLogger(__name__)
 
@@ -95,7 +95,7 @@ def _configure_latency(p: argparse.ArgumentParser) -> None:
 
 
 def _run_latency(args: argparse.Namespace) -> int:
-    from bench import latency
+    from sparring.bench import latency
 
     return latency.main(args.json, args.seconds, args.clients)
 
@@ -106,7 +106,7 @@ def _configure_replay(p: argparse.ArgumentParser) -> None:
 
 
 def _run_replay(args: argparse.Namespace) -> int:
-    from server.replay_session import replay
+    from sparring.server.replay_session import replay
 
     library = builtin_library()
     header = next(iter(record.read(args.log)))
@@ -133,7 +133,7 @@ def _configure_soak(p: argparse.ArgumentParser) -> None:
 
 
 def _run_soak(args: argparse.Namespace) -> int:
-    from bench import soak
+    from sparring.bench import soak
 
     load = soak.Load(
         seconds=args.seconds,

@@ -20,9 +20,9 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
-from protocol.messages import Event
-from server.config import Config
-from server.input.samples import MarkersSample, PoseSample
+from sparring.protocol.messages import Event
+from sparring.server.config import Config
+from sparring.server.input.samples import MarkersSample, PoseSample
 
 FORMAT = "sparring-session"
 VERSION = 1

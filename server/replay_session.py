@@ -18,13 +18,13 @@ from typing import Any
 
 import numpy as np
 
-from server import config, record
-from server.behaviour.clips import ClipLibrary
-from server.behaviour.planning import run_now
-from server.behaviour.strike import Planner
-from server.behaviour.world import World
-from server.input.samples import MarkersSample, PoseSample
-from server.motion.characters import Character
+from sparring.server import config, record
+from sparring.server.behaviour.clips import ClipLibrary
+from sparring.server.behaviour.planning import run_now
+from sparring.server.behaviour.strike import Planner
+from sparring.server.behaviour.world import World
+from sparring.server.input.samples import MarkersSample, PoseSample
+from sparring.server.motion.characters import Character
 
 TOLERANCE_M = 1e-6
 

@@ -8,7 +8,7 @@ import logging
 import sys
 from collections.abc import Sequence
 
-from clients.tracker_replay import sender, synthetic, tracks
+from sparring.clients.tracker_replay import sender, synthetic, tracks
 
 logger = logging.getLogger(__name__)
 

@@ -93,8 +93,8 @@ def dtrack_pose_datagram(body_id: int) -> Encoder:
     """
     from scipy.spatial.transform import Rotation
 
-    from server.input import dtrack
-    from server.input.calibration import DTRACK_ROOM
+    from sparring.server.input import dtrack
+    from sparring.server.input.calibration import DTRACK_ROOM
 
     c = DTRACK_ROOM.axes
 

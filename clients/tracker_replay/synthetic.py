@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from server.motion import quat
+from sparring.server.motion import quat
 
 STANDING_HEAD_M = 1.65
 ROOM_HALF_M = 1.2  # the head stays within +-1.2 m of the room centre

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from clients.tracker_replay import synthetic
-from server.motion import quat
+from sparring.clients.tracker_replay import synthetic
+from sparring.server.motion import quat
 
 COLUMNS = ("t_s", "x_m", "y_m", "z_m", "qx", "qy", "qz", "qw")
 

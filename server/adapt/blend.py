@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from server.adapt import vec
-from server.motion import quat
+from sparring.server.adapt import vec
+from sparring.server.motion import quat
 
 Array = NDArray[np.float64]
 BLEND_S = 0.2

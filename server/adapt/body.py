@@ -1,7 +1,7 @@
 """A batch of bodies on the humanoid topology: bone lengths, and the joint groups
 the adaptation sweeps over.
 
-Every character (and the library actor) shares ``server.motion.humanoid``'s
+Every character (and the library actor) shares ``sparring.server.motion.humanoid``'s
 hierarchy and rest directions; only bone lengths differ. A ``Body`` holds those
 lengths for any number of characters at once (leading axes), so one decode call
 serves a whole crowd. The index constants below name the limb groups the decoder
@@ -18,8 +18,8 @@ from functools import cache
 import numpy as np
 from numpy.typing import NDArray
 
-from server.motion import humanoid
-from server.motion.skeleton import Skeleton
+from sparring.server.motion import humanoid
+from sparring.server.motion.skeleton import Skeleton
 
 Array = NDArray[np.float64]
 J = len(humanoid.JOINTS)
@@ -132,7 +132,7 @@ class Body:
 def body_of(skeleton: Skeleton) -> Body:
     """The body of one humanoid skeleton (ValueError if it is another topology)."""
     if skeleton.names != humanoid.JOINTS:
-        raise ValueError("adaptation needs the humanoid topology (server.motion.humanoid)")
+        raise ValueError("adaptation needs the humanoid topology (sparring.server.motion.humanoid)")
     bone = np.linalg.norm(skeleton.offsets_m, axis=1)
     bone[0] = 0.0
     return Body(bone, np.asarray(skeleton.offsets_m[0, 1]))

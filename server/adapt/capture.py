@@ -1,6 +1,6 @@
 """Captures on any skeleton (via a joint map) onto the humanoid topology, then encoded.
 
-A capture's roles (hips, chest, shoulders, elbows... per ``server.motion.joint_map``)
+A capture's roles (hips, chest, shoulders, elbows... per ``sparring.server.motion.joint_map``)
 give positions; each humanoid segment's orientation is built from two of them (the
 bone, and a second direction: the limb's hinge normal, the shoulder or hip line,
 the chest's up), so any rest pose works, T-pose or not. The capture's own lengths
@@ -14,13 +14,13 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from server.adapt import body as bd
-from server.adapt import spline, vec
-from server.adapt.body import Body
-from server.adapt.representation import Rep, encode
-from server.motion import kinematics, quat
-from server.motion.joint_map import JointMap
-from server.motion.motion import Motion
+from sparring.server.adapt import body as bd
+from sparring.server.adapt import spline, vec
+from sparring.server.adapt.body import Body
+from sparring.server.adapt.representation import Rep, encode
+from sparring.server.motion import kinematics, quat
+from sparring.server.motion.joint_map import JointMap
+from sparring.server.motion.motion import Motion
 
 Array = NDArray[np.float64]
 X, Y = np.array([1.0, 0, 0]), np.array([0.0, 1, 0])

@@ -9,12 +9,12 @@ import time
 
 import numpy as np
 
-from server.adapt import offline
-from server.cli import Command
-from server.motion import bvh_write, characters, kinematics
-from server.search import commands as search_commands
-from server.search import query
-from server.search.clips import ORDERS
+from sparring.server.adapt import offline
+from sparring.server.cli import Command
+from sparring.server.motion import bvh_write, characters, kinematics
+from sparring.server.search import commands as search_commands
+from sparring.server.search import query
+from sparring.server.search.clips import ORDERS
 
 
 def _configure_strike(p: argparse.ArgumentParser) -> None:
@@ -85,7 +85,7 @@ def _configure_bench(p: argparse.ArgumentParser) -> None:
 
 
 def _run_bench(args: argparse.Namespace) -> int:
-    from bench import adapt as bench_adapt
+    from sparring.bench import adapt as bench_adapt
 
     result = bench_adapt.run(args.repeat)
     print(json.dumps(result, indent=2) if args.json else bench_adapt.table(result))

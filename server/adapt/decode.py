@@ -17,11 +17,11 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from server.adapt import body as bd
-from server.adapt import limb, spline, vec
-from server.adapt.body import Body
-from server.adapt.representation import Rep, swivel_refs_mat
-from server.motion import humanoid
+from sparring.server.adapt import body as bd
+from sparring.server.adapt import limb, spline, vec
+from sparring.server.adapt.body import Body
+from sparring.server.adapt.representation import Rep, swivel_refs_mat
+from sparring.server.motion import humanoid
 
 Array = NDArray[np.float64]
 Index = NDArray[np.int64]

@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from server.adapt import body as bd
-from server.adapt import vec
-from server.adapt.decode import FootTargets
+from sparring.server.adapt import body as bd
+from sparring.server.adapt import vec
+from sparring.server.adapt.decode import FootTargets
 
 Array = NDArray[np.float64]
 CONTACT_HEIGHT_M = 0.035

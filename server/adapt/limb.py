@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from server.adapt import vec
+from sparring.server.adapt import vec
 
 Array = NDArray[np.float64]
 

@@ -17,12 +17,12 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from server.adapt import blend, capture, feet, pipeline
-from server.adapt import body as bd
-from server.adapt import representation as rp
-from server.motion import bvh, joint_map, kinematics, quat, units
-from server.motion.characters import Character
-from server.motion.motion import Motion
+from sparring.server.adapt import blend, capture, feet, pipeline
+from sparring.server.adapt import body as bd
+from sparring.server.adapt import representation as rp
+from sparring.server.motion import bvh, joint_map, kinematics, quat, units
+from sparring.server.motion.characters import Character
+from sparring.server.motion.motion import Motion
 
 Array = NDArray[np.float64]
 GUARD = "guard"
@@ -64,7 +64,7 @@ def load_clip(name: str, folder: str | None) -> Clip:
     """Clip ``name`` from the built-in library (with its annotated support foot), or
     ``folder/name.bvh`` (any unit)."""
     if folder is None:
-        from server.library import catalog
+        from sparring.server.library import catalog
 
         c = clip_of(catalog.load_motion(name))
         side = pipeline.side_of(catalog.clip_info(name).support_joint)

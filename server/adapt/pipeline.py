@@ -15,11 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from server.adapt import decode as dc
-from server.adapt import feet as ft
-from server.adapt import solve as sv
-from server.adapt.body import Body
-from server.adapt.representation import Rep
+from sparring.server.adapt import decode as dc
+from sparring.server.adapt import feet as ft
+from sparring.server.adapt import solve as sv
+from sparring.server.adapt.body import Body
+from sparring.server.adapt.representation import Rep
 
 Array = NDArray[np.float64]
 

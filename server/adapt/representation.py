@@ -24,9 +24,9 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from server.adapt import body as bd
-from server.adapt import limb, spline, vec
-from server.adapt.body import Body
+from sparring.server.adapt import body as bd
+from sparring.server.adapt import limb, spline, vec
+from sparring.server.adapt.body import Body
 
 Array = NDArray[np.float64]
 N_SPINE = len(bd.SPINE)

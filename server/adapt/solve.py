@@ -29,10 +29,10 @@ from functools import cache
 import numpy as np
 from numpy.typing import NDArray
 
-from server.adapt import body as bd
-from server.adapt import limb, vec
-from server.adapt.body import Body
-from server.adapt.decode import Posed, swing_limbs
+from sparring.server.adapt import body as bd
+from sparring.server.adapt import limb, vec
+from sparring.server.adapt.body import Body
+from sparring.server.adapt.decode import Posed, swing_limbs
 
 Array = NDArray[np.float64]
 Index = NDArray[np.int64]

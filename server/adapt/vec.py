@@ -1,6 +1,6 @@
 """Small vector and rotation kernels for the adaptation hot paths.
 
-``server.motion.quat`` is the general library; these are the few operations the
+``sparring.server.motion.quat`` is the general library; these are the few operations the
 tick repeats on tiny arrays, written without its checks and fallbacks (each numpy
 call costs about a microsecond there, so fewer calls is what makes it fast).
 Vectors are ``(..., 3)``, quaternions ``(..., 4)`` in (x, y, z, w) order.

@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from server.motion import humanoid
-from server.motion.characters import Character
-from server.motion.motion import Motion
+from sparring.server.motion import humanoid
+from sparring.server.motion.characters import Character
+from sparring.server.motion.motion import Motion
 
 
 @dataclass(frozen=True)
@@ -86,10 +86,10 @@ def root_travel_m(motion: Motion) -> NDArray[np.float64]:
 
 def builtin_library() -> ClipLibrary:
     """The built-in motion library (``server/library``) on its 1.75 m actor."""
-    from server.library import catalog
-    from server.motion import characters
+    from sparring.server.library import catalog
+    from sparring.server.motion import characters
 
-    actor = characters.load(Path(str(resources.files("server.library") / "actor.json")))
+    actor = characters.load(Path(str(resources.files("sparring.server.library") / "actor.json")))
     entries = {
         info.name: ClipEntry(
             info.name,

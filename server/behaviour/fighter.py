@@ -15,13 +15,13 @@ from enum import StrEnum
 import numpy as np
 from numpy.typing import NDArray
 
-from server.behaviour import locomotion
-from server.behaviour.clips import ClipLibrary, anchored, on_character, root_travel_m
-from server.behaviour.strike import StrikePlan
-from server.behaviour.tracking import HeadState
-from server.motion import kinematics, quat, sampling
-from server.motion.characters import Character
-from server.motion.motion import Motion
+from sparring.server.behaviour import locomotion
+from sparring.server.behaviour.clips import ClipLibrary, anchored, on_character, root_travel_m
+from sparring.server.behaviour.strike import StrikePlan
+from sparring.server.behaviour.tracking import HeadState
+from sparring.server.motion import kinematics, quat, sampling
+from sparring.server.motion.characters import Character
+from sparring.server.motion.motion import Motion
 
 FADE_S = 0.2  # cross-fade between clips
 CHARACTER_FADE_S = 0.35  # cross-fade when the body changes

@@ -18,8 +18,8 @@ import time
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
 from typing import Any, cast
 
-from server import config
-from server.behaviour.strike import Planner, PlanRequest, StrikePlan, make_planner
+from sparring.server import config
+from sparring.server.behaviour.strike import Planner, PlanRequest, StrikePlan, make_planner
 
 _PLANNER: Planner | None = None  # the planner of this process, when it is a planning process
 

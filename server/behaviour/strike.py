@@ -19,18 +19,18 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from server.adapt import blend, feet, pipeline
-from server.adapt import body as bd
-from server.adapt import representation as rp
-from server.adapt.offline import Clip
-from server.config import Config, ConfigError
-from server.motion import kinematics
-from server.motion.characters import Character
-from server.motion.motion import Motion
-from server.motion.sampling import Pose
-from server.motion.skeleton import Skeleton
-from server.search import features, query
-from server.search.database import Database
+from sparring.server.adapt import blend, feet, pipeline
+from sparring.server.adapt import body as bd
+from sparring.server.adapt import representation as rp
+from sparring.server.adapt.offline import Clip
+from sparring.server.config import Config, ConfigError
+from sparring.server.motion import kinematics
+from sparring.server.motion.characters import Character
+from sparring.server.motion.motion import Motion
+from sparring.server.motion.sampling import Pose
+from sparring.server.motion.skeleton import Skeleton
+from sparring.server.search import features, query
+from sparring.server.search.database import Database
 
 BLEND_IN_S = 0.15
 MIN_LEAD_S = 0.25  # at least this long from the strike's first frame to contact
@@ -249,8 +249,8 @@ class PlanRequest:
 
 def builtin_planner(search: query.SearchConfig | None = None) -> Planner:
     """A planner over a database built in memory from the built-in library."""
-    from server.adapt import offline
-    from server.search import build, sources
+    from sparring.server.adapt import offline
+    from sparring.server.search import build, sources
 
     clips, actor_height_m = sources.from_library()
     db = build.build(clips, actor_height_m)
@@ -259,8 +259,8 @@ def builtin_planner(search: query.SearchConfig | None = None) -> Planner:
 
 def make_planner(cfg: Config) -> Planner:
     """The planner ``cfg`` asks for: the built-in library, or a database file and its clips."""
-    from server.adapt import offline
-    from server.search import dbfile
+    from sparring.server.adapt import offline
+    from sparring.server.search import dbfile
 
     search = query.SearchConfig(w_q=cfg.search.w_posture, w_c=cfg.search.w_constraint)
     if cfg.database is None:

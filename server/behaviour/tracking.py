@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from server.config import TrackingConfig
-from server.input.samples import PoseSample
+from sparring.server.config import TrackingConfig
+from sparring.server.input.samples import PoseSample
 
 CONFIRM_SAMPLES = 3
 CLOCK_RESET_S = 60.0

@@ -10,12 +10,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from protocol import frame as wire
-from server.behaviour.fighter import State
-from server.motion import quat
+from sparring.protocol import frame as wire
+from sparring.server.behaviour.fighter import State
+from sparring.server.motion import quat
 
 if TYPE_CHECKING:
-    from server.behaviour.world import World
+    from sparring.server.behaviour.world import World
 
 STATE_CODE = {
     State.GUARD: wire.FighterState.GUARD,

@@ -18,17 +18,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from protocol import frame as wire
-from protocol.messages import ORDERS, Event
-from server.behaviour import locomotion, views
-from server.behaviour.clips import ClipLibrary
-from server.behaviour.fighter import Fighter, State
-from server.behaviour.strike import PlanRequest, StrikePlan
-from server.behaviour.tracking import HeadTracker
-from server.config import Config
-from server.input.samples import MarkersSample, PoseSample
-from server.motion import quat
-from server.motion.characters import Character
+from sparring.protocol import frame as wire
+from sparring.protocol.messages import ORDERS, Event
+from sparring.server.behaviour import locomotion, views
+from sparring.server.behaviour.clips import ClipLibrary
+from sparring.server.behaviour.fighter import Fighter, State
+from sparring.server.behaviour.strike import PlanRequest, StrikePlan
+from sparring.server.behaviour.tracking import HeadTracker
+from sparring.server.config import Config
+from sparring.server.input.samples import MarkersSample, PoseSample
+from sparring.server.motion import quat
+from sparring.server.motion.characters import Character
 
 HIT_RADIUS_M = 0.12  # the strike point within this of the real head at contact: a hit
 Submit = Callable[[PlanRequest], "Future[StrikePlan]"]

@@ -11,11 +11,11 @@ logged at DEBUG only. Servers and clients share one life cycle: construct with c
 - VrpnTrackerClient (vrpn): a VRPN tracker device over TCP, e.g. "Head0@tcp://host:3883".
 """
 
-from server.input.calibration import DTRACK_ROOM, IDENTITY, Calibration
-from server.input.dtrack_server import DTrackInput
-from server.input.osc_server import OscInput
-from server.input.rejects import RejectCounter
-from server.input.samples import (
+from sparring.server.input.calibration import DTRACK_ROOM, IDENTITY, Calibration
+from sparring.server.input.dtrack_server import DTrackInput
+from sparring.server.input.osc_server import OscInput
+from sparring.server.input.rejects import RejectCounter
+from sparring.server.input.samples import (
     ORDERS,
     CharacterCommand,
     Command,
@@ -23,7 +23,7 @@ from server.input.samples import (
     OrderCommand,
     PoseSample,
 )
-from server.input.vrpn import VrpnTrackerClient
+from sparring.server.input.vrpn import VrpnTrackerClient
 
 __all__ = [
     "DTRACK_ROOM",

@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from server.input.calibration import DTRACK_ROOM, Calibration
-from server.input.checks import MAX_ABS_M
-from server.input.dtrack import (
+from sparring.server.input.calibration import DTRACK_ROOM, Calibration
+from sparring.server.input.checks import MAX_ABS_M
+from sparring.server.input.dtrack import (
     DEFAULT_PORT,
     DTrackBody,
     DTrackFrame,
@@ -27,9 +27,9 @@ from server.input.dtrack import (
     ParseError,
     parse_datagram,
 )
-from server.input.rejects import RejectCounter
-from server.input.rotations import matrix_to_quat
-from server.input.samples import MarkersSample, PoseSample
+from sparring.server.input.rejects import RejectCounter
+from sparring.server.input.rotations import matrix_to_quat
+from sparring.server.input.samples import MarkersSample, PoseSample
 
 log = logging.getLogger(__name__)
 

@@ -26,10 +26,15 @@ from typing import Literal
 
 import numpy as np
 
-from server.input.calibration import DTRACK_ROOM, IDENTITY, Calibration
-from server.input.checks import MAX_ABS_M, position_problem, rotation_problem, unit_quaternion
-from server.input.rotations import matrix_to_quat
-from server.input.samples import ORDERS, CharacterCommand, OrderCommand, PoseSample
+from sparring.server.input.calibration import DTRACK_ROOM, IDENTITY, Calibration
+from sparring.server.input.checks import (
+    MAX_ABS_M,
+    position_problem,
+    rotation_problem,
+    unit_quaternion,
+)
+from sparring.server.input.rotations import matrix_to_quat
+from sparring.server.input.samples import ORDERS, CharacterCommand, OrderCommand, PoseSample
 
 QuatOrder = Literal["xyzw", "wxyz"]
 

@@ -30,11 +30,11 @@ from pythonosc import osc_packet
 from pythonosc.dispatcher import Dispatcher, Handler
 from pythonosc.osc_server import AsyncIOOSCUDPServer
 
-from server.input import osc_parse
-from server.input.calibration import DTRACK_ROOM, IDENTITY, Calibration
-from server.input.osc_parse import ParseError, QuatOrder
-from server.input.rejects import RejectCounter
-from server.input.samples import Command, PoseSample
+from sparring.server.input import osc_parse
+from sparring.server.input.calibration import DTRACK_ROOM, IDENTITY, Calibration
+from sparring.server.input.osc_parse import ParseError, QuatOrder
+from sparring.server.input.rejects import RejectCounter
+from sparring.server.input.samples import Command, PoseSample
 
 log = logging.getLogger(__name__)
 

@@ -24,11 +24,11 @@ import logging
 import time
 from collections.abc import Callable, Mapping
 
-from server.input import vrpn_wire as wire
-from server.input.calibration import IDENTITY, Calibration
-from server.input.checks import position_problem, unit_quaternion
-from server.input.rejects import RejectCounter
-from server.input.samples import PoseSample
+from sparring.server.input import vrpn_wire as wire
+from sparring.server.input.calibration import IDENTITY, Calibration
+from sparring.server.input.checks import position_problem, unit_quaternion
+from sparring.server.input.rejects import RejectCounter
+from sparring.server.input.samples import PoseSample
 
 log = logging.getLogger(__name__)
 

@@ -35,9 +35,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import find_peaks
 
-from server.motion import joint_map, kinematics, quat, units
-from server.motion.joint_map import SIDES, JointMap
-from server.motion.motion import Motion
+from sparring.server.motion import joint_map, kinematics, quat, units
+from sparring.server.motion.joint_map import SIDES, JointMap
+from sparring.server.motion.motion import Motion
 
 Array = NDArray[np.float64]
 

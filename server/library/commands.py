@@ -7,8 +7,8 @@ import dataclasses
 import json
 import sys
 
-from server.cli import Command
-from server.library import catalog
+from sparring.server.cli import Command
+from sparring.server.library import catalog
 
 
 def _configure(p: argparse.ArgumentParser) -> None:

@@ -28,9 +28,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from server.motion import quat
-from server.motion.motion import Motion
-from server.motion.skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, Skeleton
+from sparring.server.motion import quat
+from sparring.server.motion.motion import Motion
+from sparring.server.motion.skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, Skeleton
 
 MAX_JOINTS = 1024
 MAX_FRAMES = 1_000_000

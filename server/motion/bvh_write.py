@@ -1,4 +1,4 @@
-"""BVH writing: the inverse of ``server.motion.bvh.parse``.
+"""BVH writing: the inverse of ``sparring.server.motion.bvh.parse``.
 
 The file keeps each joint's channels as the skeleton lists them (so a file read and
 written again has the same layout); lengths are written in metres unless ``scale``
@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from server.motion import quat
-from server.motion.motion import Motion
-from server.motion.skeleton import POSITION_CHANNELS, Skeleton
+from sparring.server.motion import quat
+from sparring.server.motion.motion import Motion
+from sparring.server.motion.skeleton import POSITION_CHANNELS, Skeleton
 
 _FMT = "%.10g"
 

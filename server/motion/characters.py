@@ -2,7 +2,7 @@
 
 A character file holds ``name``, ``height_m`` (top of the head, checked against the
 segments to within ``HEIGHT_TOLERANCE_M``), ``segments_m`` (every segment of
-``server.motion.humanoid.SEGMENTS`` plus ``head``) and ``strike_joints``.
+``sparring.server.motion.humanoid.SEGMENTS`` plus ``head``) and ``strike_joints``.
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from server.motion import humanoid
-from server.motion.skeleton import Skeleton
+from sparring.server.motion import humanoid
+from sparring.server.motion.skeleton import Skeleton
 
 HEIGHT_TOLERANCE_M = 0.005
 DEFAULT_CHARACTER = "master"
@@ -73,7 +73,7 @@ def load(path: str | Path) -> Character:
 
 
 def builtin_dir() -> Path:
-    return Path(str(resources.files("server.data") / "characters"))
+    return Path(str(resources.files("sparring.server.data") / "characters"))
 
 
 def library(folder: str | Path | None = None) -> dict[str, Character]:

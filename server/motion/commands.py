@@ -6,8 +6,8 @@ import argparse
 import json
 import sys
 
-from server.cli import Command
-from server.motion import characters
+from sparring.server.cli import Command
+from sparring.server.motion import characters
 
 
 def _configure(p: argparse.ArgumentParser) -> None:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from server.motion.skeleton import Skeleton
+from sparring.server.motion.skeleton import Skeleton
 
 #: Height of the ball-of-foot joint above the floor in the rest pose, metres (the sole is at 0).
 TOE_BASE_HEIGHT_M = 0.025

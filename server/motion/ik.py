@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from server.motion import quat
+from sparring.server.motion import quat
 
 Array = NDArray[np.float64]
 

@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from server.motion import humanoid, kinematics
-from server.motion.skeleton import Skeleton
+from sparring.server.motion import humanoid, kinematics
+from sparring.server.motion.skeleton import Skeleton
 
 CENTRAL_ROLES = ("hips", "spine", "chest", "neck", "head")
 LIMB_ROLES = (
@@ -149,7 +149,7 @@ def load_map(path: str | Path) -> RoleMap:
 
 
 def builtin_dir() -> Path:
-    return Path(str(resources.files("server.data") / "joint_maps"))
+    return Path(str(resources.files("sparring.server.data") / "joint_maps"))
 
 
 def load_maps(folder: str | Path | None = None) -> dict[str, RoleMap]:
@@ -289,5 +289,5 @@ def standing_height_m(
     if positions is None:
         return from_leg
     if floor_m is None:
-        raise ValueError("floor_m is needed with positions (see server.motion.units.floor_m)")
+        raise ValueError("floor_m is needed with positions (see units.floor_m)")
     return 0.5 * (from_leg + height_from_pose_m(skeleton, jm, positions, floor_m))

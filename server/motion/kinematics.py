@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from server.motion import quat
-from server.motion.motion import Motion
-from server.motion.skeleton import Skeleton
+from sparring.server.motion import quat
+from sparring.server.motion.motion import Motion
+from sparring.server.motion.skeleton import Skeleton
 
 
 def forward(

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from server.motion.skeleton import Skeleton
+from sparring.server.motion.skeleton import Skeleton
 
 
 @dataclass(frozen=True, eq=False)

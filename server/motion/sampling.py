@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from server.motion import quat
-from server.motion.motion import Motion
+from sparring.server.motion import quat
+from sparring.server.motion.motion import Motion
 
 Pose = tuple[NDArray[np.float64], NDArray[np.float64]]
 

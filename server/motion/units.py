@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from server.motion import bvh, joint_map
-from server.motion.joint_map import JointMap
-from server.motion.skeleton import Skeleton
+from sparring.server.motion import bvh, joint_map
+from sparring.server.motion.joint_map import JointMap
+from sparring.server.motion.skeleton import Skeleton
 
 #: Unit name -> metres per unit.
 UNITS: dict[str, float] = {

@@ -28,13 +28,13 @@ from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-import clients
-from server.output import sockets
-from server.output.limits import BodyLimit, StreamBuffers, TooLargeError
-from server.output.security import SameOrigin, bearer_ok, recorder
+from sparring import clients
+from sparring.server.output import sockets
+from sparring.server.output.limits import BodyLimit, StreamBuffers, TooLargeError
+from sparring.server.output.security import SameOrigin, bearer_ok, recorder
 
 if TYPE_CHECKING:
-    from server.app import Server
+    from sparring.server.app import Server
 
 logger = logging.getLogger(__name__)
 WEB = Path(clients.__file__).resolve().parent / "web"

@@ -16,8 +16,8 @@ import logging
 import secrets
 from collections.abc import Callable
 
-from server.input.rejects import RejectCounter
-from server.output.limits import ASGIApp, Receive, Scope, Send
+from sparring.server.input.rejects import RejectCounter
+from sparring.server.output.limits import ASGIApp, Receive, Scope, Send
 
 logger = logging.getLogger(__name__)
 

@@ -22,13 +22,13 @@ from typing import TYPE_CHECKING, Any
 
 from fastapi import WebSocket, WebSocketDisconnect
 
-from server.behaviour.world import ORDERS
-from server.output.limits import STALLED_AFTER_S, StalledError, TokenBucket
-from server.output.security import bearer_ok, token_matches
-from server.output.stream import ClientSlot, TooSlowError
+from sparring.server.behaviour.world import ORDERS
+from sparring.server.output.limits import STALLED_AFTER_S, StalledError, TokenBucket
+from sparring.server.output.security import bearer_ok, token_matches
+from sparring.server.output.stream import ClientSlot, TooSlowError
 
 if TYPE_CHECKING:
-    from server.app import Server
+    from sparring.server.app import Server
 
 logger = logging.getLogger(__name__)
 MAX_NAME = 64  # as CharacterBody.name

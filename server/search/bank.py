@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from server.search.align import Alignment
+from sparring.server.search.align import Alignment
 
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]

@@ -9,9 +9,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from server.search import cluster, features
-from server.search.clips import ClipFeatures
-from server.search.database import ClipInfo, Database
+from sparring.server.search import cluster, features
+from sparring.server.search.clips import ClipFeatures
+from sparring.server.search.database import ClipInfo, Database
 
 log = logging.getLogger(__name__)
 F64 = NDArray[np.float64]

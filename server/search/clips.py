@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from server.motion import kinematics
-from server.motion.motion import Motion
-from server.search import features
+from sparring.server.motion import kinematics
+from sparring.server.motion.motion import Motion
+from sparring.server.search import features
 
 F64 = NDArray[np.float64]
 

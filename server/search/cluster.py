@@ -19,8 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 from sklearn.cluster import KMeans, MiniBatchKMeans
 
-from server.search import align, bank
-from server.search.clips import ORDERS
+from sparring.server.search import align, bank
+from sparring.server.search.clips import ORDERS
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]

@@ -9,11 +9,11 @@ import time
 
 import numpy as np
 
-from server.cli import Command
-from server.motion import characters
-from server.search import build, dbfile, features, query, sources
-from server.search.clips import ORDERS
-from server.search.database import Database
+from sparring.server.cli import Command
+from sparring.server.motion import characters
+from sparring.server.search import build, dbfile, features, query, sources
+from sparring.server.search.clips import ORDERS
+from sparring.server.search.database import Database
 
 
 def _bar(stage: str, fraction: float) -> None:
@@ -68,7 +68,7 @@ def _configure_search(p: argparse.ArgumentParser) -> None:
 
 def pose_posture(character: characters.Character, clip: str) -> np.ndarray:
     """Posture (P, 3) of a built-in clip's first frame played on ``character``."""
-    from server.library import catalog
+    from sparring.server.library import catalog
 
     m = catalog.load_motion(clip)
     skel = character.skeleton
@@ -108,7 +108,7 @@ def _configure_bench(p: argparse.ArgumentParser) -> None:
 
 
 def _run_bench(args: argparse.Namespace) -> int:
-    from bench import search as bench_search
+    from sparring.bench import search as bench_search
 
     clips, height = sources.from_library()
     s = bench_search.Settings(

@@ -18,11 +18,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from server.search import bank
-from server.search.clips import ORDERS
+from sparring.server.search import bank
+from sparring.server.search.clips import ORDERS
 
 if TYPE_CHECKING:
-    from server.search.index import SearchIndex
+    from sparring.server.search.index import SearchIndex
 
 I64 = NDArray[np.int64]
 I32 = NDArray[np.int32]
@@ -122,8 +122,8 @@ class Database:
 
     @cached_property
     def index(self) -> SearchIndex:
-        """The query layout (``server.search.index``), built on first use."""
-        from server.search.index import build_index
+        """The query layout (``sparring.server.search.index``), built on first use."""
+        from sparring.server.search.index import build_index
 
         return build_index(self)
 

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from server.search.database import ClipInfo, Database
+from sparring.server.search.database import ClipInfo, Database
 
 FORMAT = "sparring-search-db"
 #: 2: postures from the adaptation's representation, root frames facing where the

@@ -17,7 +17,7 @@ A target straight ahead of the fighter is then ``(0, y, z > 0)`` for the query, 
 behaviour and every clip of the database alike.
 
 **Posture cloud** (q_r): the pose is encoded on its own body
-(``server.adapt.representation.encode``) and drawn on one canonical body, the
+(``sparring.server.adapt.representation.encode``) and drawn on one canonical body, the
 built-in actor scaled to unit height: hips from the leg-normalised root, chest and
 neck from the normalised spine points, wrists and ankles from the normalised limb
 vectors l_i, elbows and knees from the swivel angles alpha_i, head and toes (the
@@ -35,13 +35,13 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from server.adapt import body as bd
-from server.adapt import limb, vec
-from server.adapt import representation as rp
-from server.motion import joint_map, quat
-from server.motion.motion import Motion
-from server.motion.skeleton import Skeleton
-from server.search.align import inverse_transform
+from sparring.server.adapt import body as bd
+from sparring.server.adapt import limb, vec
+from sparring.server.adapt import representation as rp
+from sparring.server.motion import joint_map, quat
+from sparring.server.motion.motion import Motion
+from sparring.server.motion.skeleton import Skeleton
+from sparring.server.search.align import inverse_transform
 
 F64 = NDArray[np.float64]
 
@@ -71,9 +71,9 @@ _J = {name: i for i, name in enumerate(bd.reference_skeleton().names)}
 @cache
 def canonical_body() -> bd.Body:
     """The built-in actor's bones over its height: the body every posture is drawn on."""
-    from server.motion import characters
+    from sparring.server.motion import characters
 
-    actor = characters.load(Path(str(resources.files("server.library") / "actor.json")))
+    actor = characters.load(Path(str(resources.files("sparring.server.library") / "actor.json")))
     body = bd.body_of(actor.skeleton)
     return bd.Body(body.bone_m / actor.height_m, body.hips_rest_m / actor.height_m)
 
@@ -113,7 +113,7 @@ def draw(rep: rp.Rep) -> F64:
 def humanoid_cloud(motion: Motion) -> F64:
     """``(F, P, 3)`` canonical posture points of every frame, world axes (any skeleton:
     the humanoid as is, a capture through its joint map, as ``offline.clip_of``)."""
-    from server.adapt import offline
+    from sparring.server.adapt import offline
 
     clip = offline.clip_of(motion)
     return draw(rp.encode(clip.gpos_m, clip.grot, clip.body))
@@ -149,7 +149,7 @@ def estimate_facing(
         d = d - positions_m[start, skeleton.index(roles["hips"])]
         if np.hypot(d[0], d[2]) > 1e-6:
             return float(np.arctan2(d[0], d[2]))
-    from server.library import annotate
+    from sparring.server.library import annotate
 
     f = annotate.stance_forward(positions_m[:1], joint_map.detect(skeleton))
     return float(np.arctan2(f[0], f[2]))

@@ -28,9 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from server.search import align, bank, build, features, threads
-from server.search.clips import ORDERS
-from server.search.database import Database
+from sparring.server.search import align, bank, build, features, threads
+from sparring.server.search.clips import ORDERS
+from sparring.server.search.database import Database
 
 I64 = NDArray[np.int64]
 F32 = NDArray[np.float32]

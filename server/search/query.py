@@ -42,11 +42,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from server.search.align import Alignment, inverse_transform, transform
-from server.search.clips import ORDERS, parse_order
-from server.search.database import Database
-from server.search.result import SearchConfig, SearchResult
-from server.search.threads import one_blas_thread
+from sparring.server.search.align import Alignment, inverse_transform, transform
+from sparring.server.search.clips import ORDERS, parse_order
+from sparring.server.search.database import Database
+from sparring.server.search.result import SearchConfig, SearchResult
+from sparring.server.search.threads import one_blas_thread
 
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]

@@ -2,7 +2,7 @@
 
 A folder may hold any skeleton convention and length unit (``units.guess_scale``);
 clips missing from the annotations file are annotated from the motion itself
-(``server.library.annotate``), and each clip's facing is estimated
+(``sparring.server.library.annotate``), and each clip's facing is estimated
 (``features.estimate_facing``). The actor's height is the median of the clips'.
 """
 
@@ -16,10 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from server.motion import bvh, units
-from server.motion.motion import Motion
-from server.search import clips as clipmod
-from server.search.clips import ClipFeatures
+from sparring.server.motion import bvh, units
+from sparring.server.motion.motion import Motion
+from sparring.server.search import clips as clipmod
+from sparring.server.search.clips import ClipFeatures
 
 log = logging.getLogger(__name__)
 Progress = Callable[[str, float], None]
@@ -42,7 +42,9 @@ def read_annotations(path: str | Path | None) -> dict[str, dict[str, Any]]:
 
 
 def _auto(motion: Motion) -> dict[str, Any]:
-    from server.library import annotate  # written in parallel; only needed for unannotated clips
+    from sparring.server.library import (
+        annotate,  # written in parallel; only needed for unannotated clips
+    )
 
     return dict(annotate.annotate(motion).to_dict())
 
@@ -101,7 +103,7 @@ def from_library(progress: Progress | None = None) -> tuple[list[ClipFeatures], 
 
     Its clips are authored facing +Z (the behaviour plays them so): facing yaw 0.
     """
-    from server.library import catalog
+    from sparring.server.library import catalog
 
     infos = list(catalog.load_catalog())
     anns = {i.name: _info_dict(i) for i in infos}

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from server.adapt import body as bd
-from server.motion import kinematics, quat
-from server.motion.skeleton import Skeleton
+from sparring.server.adapt import body as bd
+from sparring.server.motion import kinematics, quat
+from sparring.server.motion.skeleton import Skeleton
 
 Array = NDArray[np.float64]
 

@@ -8,13 +8,13 @@ from functools import cache
 import numpy as np
 import pytest
 
-from server.adapt import body as bd
-from server.adapt import capture, feet, pipeline, solve
-from server.adapt import decode as dc
-from server.adapt import representation as rp
-from server.adapt.offline import Clip, clip_of
-from server.library import annotate, catalog
-from server.motion import bvh, characters
+from sparring.server.adapt import body as bd
+from sparring.server.adapt import capture, feet, pipeline, solve
+from sparring.server.adapt import decode as dc
+from sparring.server.adapt import representation as rp
+from sparring.server.adapt.offline import Clip, clip_of
+from sparring.server.library import annotate, catalog
+from sparring.server.motion import bvh, characters
 from tests.conftest import MOCAP
 
 CHARS = list(characters.library().values())

@@ -7,13 +7,13 @@ from functools import cache
 import numpy as np
 import pytest
 
-from server.adapt import body as bd
-from server.adapt import capture, pipeline, solve
-from server.adapt import decode as dc
-from server.adapt import representation as rp
-from server.adapt.offline import Clip, clip_of
-from server.library import annotate
-from server.motion import bvh, characters, joint_map
+from sparring.server.adapt import body as bd
+from sparring.server.adapt import capture, pipeline, solve
+from sparring.server.adapt import decode as dc
+from sparring.server.adapt import representation as rp
+from sparring.server.adapt.offline import Clip, clip_of
+from sparring.server.library import annotate
+from sparring.server.motion import bvh, characters, joint_map
 from tests.conftest import MOCAP
 
 CHARS = list(characters.library().values())

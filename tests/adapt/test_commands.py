@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.cli import main
-from server.motion import bvh, kinematics
+from sparring.server.cli import main
+from sparring.server.motion import bvh, kinematics
 
 
 @pytest.mark.parametrize(("order", "target", "character"), [

@@ -6,8 +6,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from server.adapt import solve, vec
-from server.motion import quat
+from sparring.server.adapt import solve, vec
+from sparring.server.motion import quat
 
 unit_quats = st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(
     lambda q: float(np.linalg.norm(q)) > 0.1

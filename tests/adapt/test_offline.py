@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from server.adapt import body as bd
-from server.adapt import offline, pipeline
-from server.library import catalog
-from server.motion import characters
+from sparring.server.adapt import body as bd
+from sparring.server.adapt import offline, pipeline
+from sparring.server.library import catalog
+from sparring.server.motion import characters
 
 
 @pytest.mark.parametrize("name", ["punch-middle-left", "punch-high-right", "kick-low-left"])

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from server.adapt import body as bd
-from server.adapt import decode as dc
-from server.adapt import representation as rp
-from server.adapt import spline
-from server.motion import characters, kinematics
+from sparring.server.adapt import body as bd
+from sparring.server.adapt import decode as dc
+from sparring.server.adapt import representation as rp
+from sparring.server.adapt import spline
+from sparring.server.motion import characters, kinematics
 from tests.adapt import synthetic
 
 CHARS = characters.library()

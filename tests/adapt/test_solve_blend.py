@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from server.adapt import blend, feet, solve
-from server.adapt import body as bd
-from server.adapt import decode as dc
-from server.adapt import representation as rp
-from server.motion import characters, kinematics, quat
+from sparring.server.adapt import blend, feet, solve
+from sparring.server.adapt import body as bd
+from sparring.server.adapt import decode as dc
+from sparring.server.adapt import representation as rp
+from sparring.server.motion import characters, kinematics, quat
 from tests.adapt import synthetic
 
 CHARS = characters.library()

@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from server.behaviour import locomotion as lo
+from sparring.server.behaviour import locomotion as lo
 
 
 def test_heading_convention_plus_x_is_the_fighters_left() -> None:

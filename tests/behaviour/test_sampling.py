@@ -3,9 +3,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from server.motion import quat, sampling
-from server.motion.motion import Motion
-from server.motion.skeleton import Skeleton
+from sparring.server.motion import quat, sampling
+from sparring.server.motion.motion import Motion
+from sparring.server.motion.skeleton import Skeleton
 
 
 def two_frame_motion() -> Motion:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from server.behaviour.tracking import CONFIRM_SAMPLES, HeadTracker
-from server.config import TrackingConfig
-from server.input.samples import PoseSample
+from sparring.server.behaviour.tracking import CONFIRM_SAMPLES, HeadTracker
+from sparring.server.config import TrackingConfig
+from sparring.server.input.samples import PoseSample
 
 Q = np.array([0.0, 0.0, 0.0, 1.0])
 

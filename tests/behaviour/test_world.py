@@ -8,14 +8,14 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from bench.live import library, planner
-from protocol import frame as wire
-from server import config
-from server.behaviour.fighter import State
-from server.behaviour.planning import run_now
-from server.behaviour.world import World
-from server.input.samples import PoseSample
-from server.motion import characters
+from sparring.bench.live import library, planner
+from sparring.protocol import frame as wire
+from sparring.server import config
+from sparring.server.behaviour.fighter import State
+from sparring.server.behaviour.planning import run_now
+from sparring.server.behaviour.world import World
+from sparring.server.input.samples import PoseSample
+from sparring.server.motion import characters
 
 DT = 1 / 60
 Q = np.array([0.0, 0.0, 0.0, 1.0])
@@ -130,7 +130,7 @@ def test_an_order_during_a_step_starts_after_it_from_planted_feet() -> None:
 
 
 def test_with_a_walking_user_every_reachable_strike_lands_within_a_centimetre() -> None:
-    from clients.tracker_replay import synthetic
+    from sparring.clients.tracker_replay import synthetic
 
     w = make_world()
     orders = ("kick-left", "kick-right", "punch-left", "punch-right")
@@ -156,8 +156,8 @@ def test_with_a_walking_user_every_reachable_strike_lands_within_a_centimetre() 
 def test_a_capture_database_drives_the_fighter_like_the_built_in_one(tmp_path: object) -> None:
     from pathlib import Path
 
-    from server.behaviour.strike import make_planner
-    from server.search import build, dbfile, sources
+    from sparring.server.behaviour.strike import make_planner
+    from sparring.server.search import build, dbfile, sources
     from tests.conftest import MOCAP
 
     folder = MOCAP / "accad-male2"
@@ -189,7 +189,7 @@ def test_a_capture_database_drives_the_fighter_like_the_built_in_one(tmp_path: o
 
 
 def test_the_target_can_be_the_centroid_of_the_head_markers() -> None:
-    from server.input.samples import MarkersSample
+    from sparring.server.input.samples import MarkersSample
 
     w = make_world(tracking={"target_from": "markers"})
     settle(w, still((0.0, 1.6, 0.0)))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from bench import latency
+from sparring.bench import latency
 
 
 def test_latency_bench_produces_every_figure() -> None:

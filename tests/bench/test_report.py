@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from bench import report
-from server import cli
-from server.search.clips import ORDERS
+from sparring.bench import report
+from sparring.server import cli
+from sparring.server.search.clips import ORDERS
 
 SECTIONS = (
     "## 1. The paper's table", "## 2. Search", "## 3. Accuracy", "## 4. What the design",

@@ -11,11 +11,11 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 
-from server.input import calibration as cal
-from server.input.checks import rotation_problem, unit_quaternion
-from server.input.rejects import MAX_KEYS, RejectCounter
-from server.input.rotations import is_rotation, matrix_to_quat, quat_to_matrix
-from server.input.samples import (
+from sparring.server.input import calibration as cal
+from sparring.server.input.checks import rotation_problem, unit_quaternion
+from sparring.server.input.rejects import MAX_KEYS, RejectCounter
+from sparring.server.input.rotations import is_rotation, matrix_to_quat, quat_to_matrix
+from sparring.server.input.samples import (
     CharacterCommand,
     MarkersSample,
     OrderCommand,

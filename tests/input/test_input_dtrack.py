@@ -16,8 +16,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 
-from server.input.calibration import DTRACK_ROOM, IDENTITY
-from server.input.dtrack import (
+from sparring.server.input.calibration import DTRACK_ROOM, IDENTITY
+from sparring.server.input.dtrack import (
     DTrackBody,
     DTrackFrame,
     DTrackInertial,
@@ -26,9 +26,9 @@ from server.input.dtrack import (
     format_frame,
     parse_datagram,
 )
-from server.input.dtrack_server import DTrackInput, frame_to_samples
-from server.input.rejects import RejectCounter
-from server.input.samples import MarkersSample, PoseSample
+from sparring.server.input.dtrack_server import DTrackInput, frame_to_samples
+from sparring.server.input.rejects import RejectCounter
+from sparring.server.input.samples import MarkersSample, PoseSample
 
 # A frame as a controller sends it: CR LF lines, 6d with angles, a hybrid body, markers, and
 # lines we must skip. Body 0 is turned 90 degrees about the room's vertical (+Z): its matrix
@@ -97,7 +97,7 @@ def test_unnamed_tracked_bodies_are_counted_and_untracked_skipped() -> None:
 
 
 def test_out_of_range_after_calibration_is_dropped() -> None:
-    from server.input.calibration import Calibration
+    from sparring.server.input.calibration import Calibration
 
     far = Calibration(axes=DTRACK_ROOM.axes, scale=0.001, offset_m=np.array([2e4, 0.0, 0.0]))
     result = frame_to_samples(parse_datagram(GOLDEN), t_s=0.0, body_names={0: "h"}, calibration=far)

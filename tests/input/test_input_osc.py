@@ -23,12 +23,12 @@ from pythonosc.osc_message import OscMessage
 from pythonosc.osc_message_builder import OscMessageBuilder, build_msg
 from pythonosc.udp_client import SimpleUDPClient
 
-from server.input import osc_parse
-from server.input.calibration import IDENTITY
-from server.input.osc_parse import ParseError
-from server.input.osc_server import OscInput, precheck
-from server.input.rejects import RejectCounter
-from server.input.samples import CharacterCommand, OrderCommand, PoseSample
+from sparring.server.input import osc_parse
+from sparring.server.input.calibration import IDENTITY
+from sparring.server.input.osc_parse import ParseError
+from sparring.server.input.osc_server import OscInput, precheck
+from sparring.server.input.rejects import RejectCounter
+from sparring.server.input.samples import CharacterCommand, OrderCommand, PoseSample
 
 
 def osc_string(text: str) -> bytes:
@@ -188,7 +188,7 @@ class Edge:
         self.commands: list[object] = []
         self.rejects = RejectCounter()
         self.input = OscInput(self.samples.append, self.commands.append, self.rejects, **kwargs)
-        from server.input.osc_server import _Protocol
+        from sparring.server.input.osc_server import _Protocol
 
         self.protocol = _Protocol(self.input)
 
@@ -285,7 +285,7 @@ def test_failing_callback_is_counted_not_raised() -> None:
     def full(sample: PoseSample) -> None:
         raise asyncio.QueueFull
 
-    from server.input.osc_server import _Protocol
+    from sparring.server.input.osc_server import _Protocol
 
     protocol = _Protocol(OscInput(full, lambda c: None, rejects))
     protocol.datagram_received(GOLDEN_POSE, ("127.0.0.1", 1))

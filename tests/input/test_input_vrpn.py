@@ -15,10 +15,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from server.input import vrpn_wire as wire
-from server.input.rejects import RejectCounter
-from server.input.samples import PoseSample
-from server.input.vrpn import VrpnTrackerClient, client_greeting
+from sparring.server.input import vrpn_wire as wire
+from sparring.server.input.rejects import RejectCounter
+from sparring.server.input.samples import PoseSample
+from sparring.server.input.vrpn import VrpnTrackerClient, client_greeting
 from tests.input import vrpn_server as srv
 
 # Pos_Quat from sender 5, type 9, at 1 s 2 us: sensor 0, position (1, 2, 3), quaternion (0 0 0 1)

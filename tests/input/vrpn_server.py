@@ -1,6 +1,6 @@
 """A small asyncio VRPN tracker server for tests: real TCP on loopback, VRPN's bytes.
 
-It is written with struct directly (not with server.input.vrpn_wire), so the client is
+It is written with struct directly (not with sparring.server.input.vrpn_wire), so the client is
 checked against an independent encoding of the same format: 24-byte cookie, 24-byte
 big-endian headers (length without padding, sec, usec, sender, type, sequence), payloads
 padded to 8 bytes, sender (-1) and type (-2) descriptions, Pos_Quat reports (int32 sensor,

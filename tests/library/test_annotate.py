@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.library import annotate as A  # noqa: N812
-from server.motion import bvh, characters, joint_map, kinematics, units
+from sparring.server.library import annotate as A  # noqa: N812
+from sparring.server.motion import bvh, characters, joint_map, kinematics, units
 
 MOCAP = Path(__file__).resolve().parents[2].parent / "shared" / "mocap"
 ACCAD = sorted((MOCAP / "accad-male2").glob("*.bvh"))

@@ -7,7 +7,7 @@ import sys
 
 def test_db_info_json_lists_the_library() -> None:
     out = subprocess.run(
-        [sys.executable, "-m", "server.cli", "db", "info", "--json"],
+        [sys.executable, "-m", "sparring.server.cli", "db", "info", "--json"],
         capture_output=True,
         text=True,
         check=True,

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from server.library import catalog
-from server.library.authoring import build, measure
-from server.motion import kinematics, quat
-from server.motion.motion import Motion
+from sparring.server.library import catalog
+from sparring.server.library.authoring import build, measure
+from sparring.server.motion import kinematics, quat
+from sparring.server.motion.motion import Motion
 
 Array = NDArray[np.float64]
 CLIPS = {c.name: c for c in catalog.load_catalog()}

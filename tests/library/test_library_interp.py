@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from server.library.authoring import interp
+from sparring.server.library.authoring import interp
 
 
 def test_keys_are_hit_and_a_symmetric_bump_is_hand_checkable():

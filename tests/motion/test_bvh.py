@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.motion import bvh, bvh_write, kinematics
+from sparring.server.motion import bvh, bvh_write, kinematics
 
 # A root and one child, in centimetres; positions below are worked out by hand.
 LEG = """HIERARCHY

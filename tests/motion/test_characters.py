@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.motion import characters, humanoid, kinematics
+from sparring.server.motion import characters, humanoid, kinematics
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +80,7 @@ def test_bad_character_files_are_named(tmp_path: Path) -> None:
 
 def test_cli_lists_characters_as_json(lib: dict[str, characters.Character]) -> None:
     out = subprocess.run(
-        [sys.executable, "-m", "server.cli", "characters", "--json"],
+        [sys.executable, "-m", "sparring.server.cli", "characters", "--json"],
         capture_output=True,
         text=True,
         check=True,

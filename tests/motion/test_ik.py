@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from server.motion import ik, quat
+from sparring.server.motion import ik, quat
 
 coords = st.floats(-2.0, 2.0, allow_nan=False)
 vec3 = hnp.arrays(np.float64, (3,), elements=coords)

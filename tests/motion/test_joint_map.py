@@ -9,15 +9,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.motion import bvh, characters, joint_map, kinematics, units
-from server.motion.joint_map import ROLES, JointMapError
-from server.motion.motion import Motion
-from server.motion.skeleton import Skeleton
+from sparring.server.motion import bvh, characters, joint_map, kinematics, units
+from sparring.server.motion.joint_map import ROLES, JointMapError
+from sparring.server.motion.motion import Motion
+from sparring.server.motion.skeleton import Skeleton
 
 MOCAP = Path(__file__).resolve().parents[2].parent / "shared" / "mocap"
 
 CONVENTION_OF = {
     "accad-male2": "accad",
+    "accad-male2-more": "accad",
     "bandai-namco-1": "bandai",
     "cmu-daz-friendly": "cmu-daz",
     "cmu-3dsmax-friendly": "cmu-3dsmax",
@@ -36,7 +37,9 @@ def master() -> Skeleton:
 
 
 def test_the_mocap_folder_is_there() -> None:
-    assert len(ALL_FILES) == 37
+    # Every folder of the shared captures has a known convention (a new folder must be added).
+    assert ALL_FILES
+    assert {p.parent.name for p in ALL_FILES} == set(CONVENTION_OF)
 
 
 def test_builtin_maps_cover_every_role_of_six_conventions() -> None:

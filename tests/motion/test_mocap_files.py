@@ -7,16 +7,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.motion import bvh, bvh_write, kinematics
+from sparring.server.motion import bvh, bvh_write, kinematics
 from tests.conftest import MOCAP
 
 FILES = sorted(MOCAP.glob("*/*.bvh"))
 
 
 def test_the_shared_captures_are_there() -> None:
-    assert len(FILES) == 37
+    assert len(FILES) == 51  # as ../shared/mocap/README.md counts them
     assert {p.parent.name for p in FILES} == {
         "accad-male2",
+        "accad-male2-more",
         "bandai-namco-1",
         "cmu-daz-friendly",
         "cmu-3dsmax-friendly",

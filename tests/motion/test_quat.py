@@ -4,7 +4,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 
-from server.motion import quat
+from sparring.server.motion import quat
 
 finite = st.floats(-10, 10, allow_nan=False, width=64)
 

@@ -5,8 +5,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from server.motion import kinematics, quat
-from server.motion.skeleton import Skeleton
+from sparring.server.motion import kinematics, quat
+from sparring.server.motion.skeleton import Skeleton
 
 
 def chain(n: int) -> Skeleton:

@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.motion import bvh, characters, joint_map, kinematics, units
-from server.motion.skeleton import Skeleton
-from server.motion.units import UNITS, UnitsError
+from sparring.server.motion import bvh, characters, joint_map, kinematics, units
+from sparring.server.motion.skeleton import Skeleton
+from sparring.server.motion.units import UNITS, UnitsError
 
 MOCAP = Path(__file__).resolve().parents[2].parent / "shared" / "mocap"
 ALL_FILES = sorted(MOCAP.glob("*/*.bvh"))

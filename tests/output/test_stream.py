@@ -4,7 +4,7 @@ import asyncio
 
 import pytest
 
-from server.output.stream import MAX_QUEUED_TEXTS, Broadcaster, TooSlowError
+from sparring.server.output.stream import MAX_QUEUED_TEXTS, Broadcaster, TooSlowError
 
 
 def test_a_slow_client_skips_frames_and_keeps_texts_in_order() -> None:

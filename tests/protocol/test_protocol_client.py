@@ -1,4 +1,4 @@
-"""protocol.client against tiny real websockets servers on free loopback ports."""
+"""sparring.protocol.client against tiny real websockets servers on free loopback ports."""
 
 from __future__ import annotations
 
@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 from websockets.asyncio.server import Server, ServerConnection, serve
 
-from protocol import messages as msg
-from protocol.client import Disconnected, StreamClient, StreamMessage
-from protocol.frame import FighterFrame, FighterState, Frame, encode_frame
+from sparring.protocol import messages as msg
+from sparring.protocol.client import Disconnected, StreamClient, StreamMessage
+from sparring.protocol.frame import FighterFrame, FighterState, Frame, encode_frame
 
 Handler = Callable[[ServerConnection], Awaitable[None]]
 
@@ -143,7 +143,7 @@ def test_bad_and_inconsistent_messages_are_dropped_not_fatal(
             assert client.skeleton_for(0, 0) is None
         server.close()
         await server.wait_closed()
-    with caplog.at_level(logging.WARNING, logger="protocol.client"):
+    with caplog.at_level(logging.WARNING, logger="sparring.protocol.client"):
         run(scenario())
     text = caplog.text
     assert "before the hello" in text and "bad magic" in text and "unknown type" in text

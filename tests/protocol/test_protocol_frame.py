@@ -12,8 +12,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from protocol import make_vectors
-from protocol.frame import (
+from sparring.protocol import make_vectors
+from sparring.protocol.frame import (
     HEADER_BYTES,
     FighterFrame,
     FighterState,

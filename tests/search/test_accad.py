@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.cli import main
-from server.search import dbfile, query
+from sparring.server.cli import main
+from sparring.server.search import dbfile, query
 from tests.conftest import MOCAP
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from server.search import align, bank, query
+from sparring.server.search import align, bank, query
 
 
 def _numerical(p: np.ndarray, p2: np.ndarray, w: np.ndarray) -> float:

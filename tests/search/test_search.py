@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench import search as bench_search
-from server.search import build, dbfile, query, sources
-from server.search.clips import ORDERS
-from server.search.database import Database
+from sparring.bench import search as bench_search
+from sparring.server.search import build, dbfile, query, sources
+from sparring.server.search.clips import ORDERS
+from sparring.server.search.database import Database
 
 H = 1.80
 
@@ -70,7 +70,7 @@ def test_a_perfect_match_costs_nothing(db: Database) -> None:
         int(db.pose_clip[row]),
         int(db.pose_frame[row] - db.clip_first[int(db.pose_clip[row])]),
     )
-    from server.search.features import in_root_frame
+    from sparring.server.search.features import in_root_frame
 
     c = in_root_frame(db.hit_path_m[clip, k : k + 1].astype(float), db.pose_root[row])[0]
     r = query.search_exhaustive(db, ORDERS[0], c, db.poses[row].astype(float), db.actor_height_m)

@@ -6,17 +6,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bench import search as bench_search
-from bench import search_synth
-from server.library import catalog
-from server.motion import characters, kinematics, quat
-from server.motion.motion import Motion
-from server.search import build, features, query, sources
-from server.search.clips import ORDERS
-from server.search.commands import pose_posture
-from server.search.database import Database
-from server.search.result import SearchConfig
-from server.search.threads import _controller, one_blas_thread
+from sparring.bench import search as bench_search
+from sparring.bench import search_synth
+from sparring.server.library import catalog
+from sparring.server.motion import characters, kinematics, quat
+from sparring.server.motion.motion import Motion
+from sparring.server.search import build, features, query, sources
+from sparring.server.search.clips import ORDERS
+from sparring.server.search.commands import pose_posture
+from sparring.server.search.database import Database
+from sparring.server.search.result import SearchConfig
+from sparring.server.search.threads import _controller, one_blas_thread
 
 H = 1.80
 #: A tiny first batch forces the walk through many groups even on a small library.

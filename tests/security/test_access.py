@@ -18,7 +18,7 @@ from pythonosc.osc_message_builder import OscMessageBuilder
 from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import connect
 
-from bench.live import Live, free_tcp_port, running, subprocess_server
+from sparring.bench.live import Live, free_tcp_port, running, subprocess_server
 
 AUTH = {"Authorization": "Bearer test-token"}
 EVIL = "http://evil.example"
@@ -186,7 +186,7 @@ def _serve_stderr(*args: str) -> tuple[str, str]:
     """Start ``sparring serve`` (HTTP only), wait until it answers, stop it; (stdout, stderr)."""
     port = free_tcp_port()
     env = {k: v for k, v in os.environ.items() if k != "SPARRING_TOKEN"}
-    cmd = [sys.executable, "-m", "server.cli", "serve", "--http-port", str(port)]
+    cmd = [sys.executable, "-m", "sparring.server.cli", "serve", "--http-port", str(port)]
     cmd += ["--osc-port", "0", "--dtrack-port", "0", "--no-replay", *args]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     try:

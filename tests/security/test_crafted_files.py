@@ -18,9 +18,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from server.motion import bvh
-from server.search import build, dbfile, sources
-from server.search.database import Database
+from sparring.server.motion import bvh
+from sparring.server.search import build, dbfile, sources
+from sparring.server.search.database import Database
 
 # -- BVH ---------------------------------------------------------------------------
 

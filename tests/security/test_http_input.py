@@ -9,7 +9,7 @@ from collections.abc import Iterator
 import httpx
 import pytest
 
-from bench.live import Live, running
+from sparring.bench.live import Live, running
 from tests.security.rawhttp import exchange, read_response, status
 
 AUTH = {"Authorization": "Bearer test-token"}

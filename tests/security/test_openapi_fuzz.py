@@ -15,7 +15,7 @@ import pytest
 import schemathesis
 from hypothesis import HealthCheck, given, settings
 
-from bench.live import Live, running
+from sparring.bench.live import Live, running
 
 AUTH = {"Authorization": "Bearer test-token"}
 EXAMPLES = 40

@@ -6,7 +6,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from bench.live import Live, running
+from sparring.bench.live import Live, running
 from tests.security.rawhttp import get, status
 
 # Files outside the two static folders, and something each would show if it were served.

@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from websockets.sync.client import ClientConnection, connect
 
-from bench.live import Live, running
+from sparring.bench.live import Live, running
 
 REPLIES = ("auth", "answer", "error")
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from server.output.limits import TokenBucket
-from server.output.security import bearer_ok, cross_origin, token_matches
+from sparring.server.output.limits import TokenBucket
+from sparring.server.output.security import bearer_ok, cross_origin, token_matches
 
 
 @pytest.mark.parametrize(

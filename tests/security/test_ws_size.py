@@ -7,7 +7,7 @@ import asyncio
 import pytest
 import websockets
 
-from bench.live import running
+from sparring.bench.live import running
 
 
 @pytest.mark.parametrize("path", ["/ws/supervisor", "/ws/stream"])

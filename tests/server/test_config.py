@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from server import config
+from sparring.server import config
 
 
 def test_defaults_bind_loopback_with_units_in_names() -> None:

@@ -11,10 +11,10 @@ from pathlib import Path
 import httpx
 import pytest
 
-from bench.live import library, planner, running, subprocess_server
-from server import record
-from server.motion import characters
-from server.replay_session import replay
+from sparring.bench.live import library, planner, running, subprocess_server
+from sparring.server import record
+from sparring.server.motion import characters
+from sparring.server.replay_session import replay
 
 from .test_serve_live import AUTH, HEAD, _hold_head_until_in_range, _keep_head
 

@@ -15,10 +15,10 @@ import numpy as np
 import websockets
 from pythonosc.udp_client import SimpleUDPClient
 
-from bench.live import Live, running
-from clients.tracker_replay.sender import dtrack_pose_datagram
-from protocol import frame as wire
-from protocol import messages
+from sparring.bench.live import Live, running
+from sparring.clients.tracker_replay.sender import dtrack_pose_datagram
+from sparring.protocol import frame as wire
+from sparring.protocol import messages
 
 AUTH = {"Authorization": "Bearer test-token"}
 HEAD = (0.0, 1.6, 1.2)

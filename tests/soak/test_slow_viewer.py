@@ -16,9 +16,9 @@ import httpx
 import pytest
 from websockets.sync.client import connect
 
-from bench.live import Live, running
-from protocol import frame as wire
-from server.output import sockets
+from sparring.bench.live import Live, running
+from sparring.protocol import frame as wire
+from sparring.server.output import sockets
 
 
 @contextmanager

@@ -12,7 +12,7 @@ from typing import Any
 
 import pytest
 
-from bench import soak
+from sparring.bench import soak
 
 
 @pytest.fixture(scope="module")

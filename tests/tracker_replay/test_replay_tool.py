@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from pythonosc.osc_message import OscMessage
 
-from clients.tracker_replay import sender, synthetic, tracks
-from server.input import dtrack
-from server.input.calibration import DTRACK_ROOM
-from server.input.dtrack_server import frame_to_samples
+from sparring.clients.tracker_replay import sender, synthetic, tracks
+from sparring.server.input import dtrack
+from sparring.server.input.calibration import DTRACK_ROOM
+from sparring.server.input.dtrack_server import frame_to_samples
 
 
 def test_synthetic_user_stays_in_the_room_and_moves_like_a_person() -> None:
@@ -125,7 +125,7 @@ def test_dtrack_datagrams_round_trip_through_the_server_parser() -> None:
 
 
 def test_cli_rejects_a_bad_rate_and_a_bad_file(tmp_path: Path) -> None:
-    run = [sys.executable, "-m", "clients.tracker_replay.cli"]
+    run = [sys.executable, "-m", "sparring.clients.tracker_replay.cli"]
     r = subprocess.run([*run, "--rate-hz", "1000"], capture_output=True, text=True)
     assert r.returncode == 2 and "30..300" in r.stderr
     bad = tmp_path / "x.csv"

@@ -1,5 +1,5 @@
 """Authoring of the built-in motion library from keyframe data (see ``build``)."""
 
-from server.library.authoring.build import build_library
+from sparring.server.library.authoring.build import build_library
 
 __all__ = ["build_library"]

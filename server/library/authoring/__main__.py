@@ -1,11 +1,11 @@
-"""``python -m server.library.authoring [OUT_DIR]``: regenerate every library clip."""
+"""``python -m sparring.server.library.authoring [OUT_DIR]``: regenerate every library clip."""
 
 from __future__ import annotations
 
 import argparse
 import logging
 
-from server.library.authoring.build import build_library, library_dir
+from sparring.server.library.authoring.build import build_library, library_dir
 
 
 def main(argv: list[str] | None = None) -> int:

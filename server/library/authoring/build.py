@@ -14,18 +14,18 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from server.library.authoring import keyframes, measure, solve, timeline
-from server.library.authoring.keyframes import KeyClip
-from server.motion import bvh_write, characters
-from server.motion.motion import Motion
-from server.motion.skeleton import Skeleton
+from sparring.server.library.authoring import keyframes, measure, solve, timeline
+from sparring.server.library.authoring.keyframes import KeyClip
+from sparring.server.motion import bvh_write, characters
+from sparring.server.motion.motion import Motion
+from sparring.server.motion.skeleton import Skeleton
 
 log = logging.getLogger(__name__)
 FRAME_TIME_S = 1.0 / 30.0
 
 
 def library_dir() -> Path:
-    return Path(str(resources.files("server.library")))
+    return Path(str(resources.files("sparring.server.library")))
 
 
 def actor_skeleton() -> Skeleton:

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from server.motion import quat
+from sparring.server.motion import quat
 
 Array = NDArray[np.float64]
 Pose = dict[str, Array]

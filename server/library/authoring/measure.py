@@ -12,11 +12,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from server.library.authoring.keyframes import FEET
-from server.library.authoring.solve import contact_weights
-from server.library.authoring.timeline import Timeline
-from server.motion import kinematics
-from server.motion.motion import Motion
+from sparring.server.library.authoring.keyframes import FEET
+from sparring.server.library.authoring.solve import contact_weights
+from sparring.server.library.authoring.timeline import Timeline
+from sparring.server.motion import kinematics
+from sparring.server.motion.motion import Motion
 
 Array = NDArray[np.float64]
 ACTOR = "library-actor"

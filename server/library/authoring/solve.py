@@ -14,12 +14,12 @@ import itertools
 import numpy as np
 from numpy.typing import NDArray
 
-from server.library.authoring import interp
-from server.library.authoring.keyframes import FEET, FISTS, Contact, rotvec_to_quat
-from server.library.authoring.timeline import Timeline
-from server.motion import humanoid, ik, kinematics, quat
-from server.motion.motion import Motion
-from server.motion.skeleton import Skeleton
+from sparring.server.library.authoring import interp
+from sparring.server.library.authoring.keyframes import FEET, FISTS, Contact, rotvec_to_quat
+from sparring.server.library.authoring.timeline import Timeline
+from sparring.server.motion import humanoid, ik, kinematics, quat
+from sparring.server.motion.motion import Motion
+from sparring.server.motion.skeleton import Skeleton
 
 Array = NDArray[np.float64]
 BLEND_S = 0.12

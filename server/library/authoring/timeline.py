@@ -15,15 +15,15 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from server.library.authoring import interp
-from server.library.authoring.keyframes import (
+from sparring.server.library.authoring import interp
+from sparring.server.library.authoring.keyframes import (
     Contact,
     KeyClip,
     Pose,
     quat_to_rotvec,
     rotvec_to_quat,
 )
-from server.motion import quat
+from sparring.server.motion import quat
 
 Array = NDArray[np.float64]
 _M = np.array([-1.0, 1.0, 1.0])
