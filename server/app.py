@@ -79,6 +79,7 @@ class Server:
         self._requests: deque[_Request] = deque(maxlen=1024)
         self.lateness_s: deque[float] = deque(maxlen=3600)
         self.ticks = 0
+        self._contact_ticks: set[float] = set()
         self._tasks: list[asyncio.Task[Any]] = []
         self._edges: list[Any] = []
         self.log = (
@@ -178,8 +179,21 @@ class Server:
                 self.log.event(event)
         self.stream.publish_frame(wire.encode_frame(out.frame))
         self.ticks += 1
+        self._tick_at_contacts(now_s)
         if self.log is not None:
             self.log.maybe_flush()
+
+    def _tick_at_contacts(self, now_s: float) -> None:
+        """A tick exactly at each coming contact: a strike started by an extra tick is off the
+        deadline grid, and a fast fist moves centimetres between two deadlines."""
+        loop = self._loop
+        if loop is None:
+            return
+        self._contact_ticks = {t for t in self._contact_ticks if t > now_s - 1.0}
+        for t in self.world.contacts_due_s():
+            if t not in self._contact_ticks:
+                self._contact_ticks.add(t)
+                loop.call_later(max(0.0, t - self.now_s()), self._extra_tick)
 
     async def _tick_loop(self) -> None:
         period = 1.0 / self.cfg.rate_hz

@@ -106,6 +106,13 @@ class Fighter:
 
     # -- behaviour ---------------------------------------------------------------
 
+    def contact_due_s(self) -> float | None:
+        """Time (s, the clock ``now_s`` runs on) of the running strike's contact, if to come."""
+        p = self.playing
+        if p.kind != "strike" or p.plan is None or p.contact_done:
+            return None
+        return p.start_s + p.plan.contact_frame * p.motion.frame_time_s
+
     def update(self, now_s: float, head: HeadState, hold: bool = False) -> list[str]:
         """Advance the state machine; returns what happened (``"contact"``, ``"strike_end"``).
 
@@ -113,13 +120,8 @@ class Fighter:
         """
         happened: list[str] = []
         p = self.playing
-        contact_s = None if p.plan is None else p.plan.contact_frame * p.motion.frame_time_s
-        if (
-            p.kind == "strike"
-            and contact_s is not None
-            and not p.contact_done
-            and p.t(now_s) >= contact_s - 1e-6
-        ):
+        due_s = self.contact_due_s()
+        if due_s is not None and now_s >= due_s - 1e-6:
             p.contact_done = True
             self.state = State.RETRACTING
             happened.append("contact")

@@ -184,6 +184,11 @@ class World:
 
     # -- tick --------------------------------------------------------------------
 
+    def contacts_due_s(self) -> list[float]:
+        """Times (s) of the strike contacts still to come, earliest first."""
+        due = (f.contact_due_s() for f in self.fighters.values())
+        return sorted(t for t in due if t is not None)
+
     def tick(self, now_s: float) -> TickOutput:
         head = self.tracker.state(now_s)
         self._tracking_events(now_s, head.tracking == "lost")

@@ -18,8 +18,10 @@ Array = NDArray[np.float64]
 CLIPS = {c.name: c for c in catalog.load_catalog()}
 STRIKES = sorted(n for n, c in CLIPS.items() if c.type in ("kick", "punch"))
 TORSO = ("Hips", "Spine", "Spine1", "Spine2", "Neck")
-MAX_SPEED_M_S = 25.0
+MAX_SPEED_M_S = 15.0  # issue 11: no joint faster than a person can move it
 CAPSULE_RADIUS_M = 0.1
+TIME_TO_CONTACT_S = {"punch": (0.15, 0.3), "kick": (0.35, 0.6)}
+DURATION_S = {"punch": (0.6, 1.0), "kick": (0.9, 1.6)}
 
 
 @cache
@@ -80,10 +82,13 @@ def test_contact_frame_is_the_full_extension(name):
     info = CLIPS[name]
     ext = measure.extension_m(m, info.strike_joint or "", p)
     f = info.contact_frame
-    assert f is not None and 0.35 <= f * m.frame_time_s <= 0.6
+    # From the guard to contact as the captures time it (accad-male2, strike point above
+    # 1 m/s to contact): straight punches 0.17-0.23 s, kicks 0.3-0.47 s.
+    lo, hi = TIME_TO_CONTACT_S[info.type]
+    assert f is not None and lo <= f * m.frame_time_s <= hi
     assert ext[f] - ext[0] >= (0.35 if info.type == "kick" else 0.25)
     assert abs(int(np.argmax(ext)) - f) <= 1
-    assert 0.9 <= m.duration_s <= 1.6
+    assert DURATION_S[info.type][0] <= m.duration_s <= DURATION_S[info.type][1]
 
 
 def _angles_to(m: Motion, frame: int, pose: Array) -> Array:
