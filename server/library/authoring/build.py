@@ -17,6 +17,7 @@ from typing import Any
 from sparring.server.library.authoring import keyframes, measure, solve, timeline
 from sparring.server.library.authoring.keyframes import KeyClip
 from sparring.server.motion import bvh_write, characters
+from sparring.server.motion.mirror import swap_side_name
 from sparring.server.motion.motion import Motion
 from sparring.server.motion.skeleton import Skeleton
 
@@ -60,8 +61,8 @@ def clip_meta(name: str, clips: dict[str, KeyClip]) -> dict[str, Any]:
         return dict(clip.meta)
     meta = clip_meta(clip.mirror_of, clips)
     meta.update(clip.meta)
-    meta["strike_joint"] = timeline.swap_side(meta["strike_joint"])
-    meta["support_joint"] = timeline.swap_side(meta["support_joint"])
+    meta["strike_joint"] = swap_side_name(meta["strike_joint"])
+    meta["support_joint"] = swap_side_name(meta["support_joint"])
     return meta
 
 

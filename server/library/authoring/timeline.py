@@ -6,6 +6,10 @@ forward), so what is mirrored is each channel's departure from the guard, not th
 absolute pose (mirroring the absolute pose would start the left strikes in the
 opposite stance). The one exception is a kicking leg in the air, whose thigh is
 mirrored in the world so the kick flies along the mirrored path whatever the hips do.
+
+The reflection itself (points, rotation axes, quaternions, side names) is the general
+one of ``sparring.server.motion.mirror``, which mirrors captures whole (no guard to
+mirror about); only the about-the-guard bookkeeping lives here.
 """
 
 from __future__ import annotations
@@ -24,10 +28,9 @@ from sparring.server.library.authoring.keyframes import (
     rotvec_to_quat,
 )
 from sparring.server.motion import quat
+from sparring.server.motion.mirror import AXIAL, POLAR, reflect_quat, swap_side_name
 
 Array = NDArray[np.float64]
-_M = np.array([-1.0, 1.0, 1.0])
-_ROTVEC_M = np.array([1.0, -1.0, -1.0])
 _SWING = ("Leg", "Foot", "ToeBase")
 
 
@@ -52,39 +55,27 @@ def sample(clip: KeyClip, frame_time_s: float) -> Timeline:
     return Timeline(chans, clip.contacts, frame_time_s)
 
 
-def swap_side(name: str) -> str:
-    """``LeftX`` <-> ``RightX`` inside a channel or joint name."""
-    if "Left" in name:
-        return name.replace("Left", "Right")
-    return name.replace("Right", "Left")
-
-
-def mirror_quat(q: Array) -> Array:
-    """The rotation reflected across the X = 0 plane: ``(x, -y, -z, w)``."""
-    return q * np.array([1.0, -1.0, -1.0, 1.0])
-
-
 def _pelvis(ch: dict[str, Array]) -> Array:
     return quat.mul(quat.yaw_rotation(ch["yaw"][:, 0]), rotvec_to_quat(ch["rot:Hips"]))
 
 
 def _mirror_rot(name: str, ch: dict[str, Array], out: dict[str, Array], g: Pose) -> Array:
-    src = swap_side(name)
+    src = swap_side_name(name)
     joint = name.split(":", 1)[1]
     if joint.endswith("UpLeg"):  # the thigh mirrored in the world frame
-        world = mirror_quat(quat.mul(_pelvis(ch), rotvec_to_quat(ch[src])))
+        world = reflect_quat(quat.mul(_pelvis(ch), rotvec_to_quat(ch[src])))
         return quat_to_rotvec(quat.mul(quat.inv(_pelvis(out)), world))
     if joint.endswith(_SWING):  # the rest of a leg, mirrored as it is
-        return ch[src] * _ROTVEC_M
+        return ch[src] * AXIAL
     delta = quat.mul(quat.inv(rotvec_to_quat(g[src])), rotvec_to_quat(ch[src]))
-    return quat_to_rotvec(quat.mul(rotvec_to_quat(g[name]), mirror_quat(delta)))
+    return quat_to_rotvec(quat.mul(rotvec_to_quat(g[name]), reflect_quat(delta)))
 
 
 def _mirror_contact(c: Contact, stance: dict[str, tuple[tuple[float, float], float]]) -> Contact:
     (gx, gz), gyaw = stance[c.foot]
-    (mx, mz), myaw = stance[swap_side(c.foot)]
+    (mx, mz), myaw = stance[swap_side_name(c.foot)]
     toe = (mx - (c.toe_xz_m[0] - gx), mz + (c.toe_xz_m[1] - gz))
-    return Contact(swap_side(c.foot), c.from_s, c.to_s, toe, myaw - (c.yaw_rad - gyaw))
+    return Contact(swap_side_name(c.foot), c.from_s, c.to_s, toe, myaw - (c.yaw_rad - gyaw))
 
 
 def mirror(
@@ -92,15 +83,15 @@ def mirror(
 ) -> Timeline:
     """The other side's clip: each channel's departure from ``guard`` reflected in X = 0."""
     ch, out = tl.channels, {}
-    out["root"] = guard["root"] + (ch["root"] - guard["root"]) * _M
+    out["root"] = guard["root"] + (ch["root"] - guard["root"]) * POLAR
     out["yaw"] = 2.0 * guard["yaw"] - ch["yaw"]
     out["rot:Hips"] = _mirror_rot("rot:Hips", ch, out, guard)
-    for name in sorted(swap_side(n) for n in ch):
+    for name in sorted(swap_side_name(n) for n in ch):
         if name.startswith(("fist:", "elbow:")):
-            src = swap_side(name)
-            out[name] = guard[name] + (ch[src] - guard[src]) * _M
+            src = swap_side_name(name)
+            out[name] = guard[name] + (ch[src] - guard[src]) * POLAR
         elif name.startswith(("ankle:", "knee:")):  # airborne legs: the pose itself
-            out[name] = ch[swap_side(name)] * _M
+            out[name] = ch[swap_side_name(name)] * POLAR
         elif name.startswith("rot:") and name != "rot:Hips":
             out[name] = _mirror_rot(name, ch, out, guard)
     contacts = tuple(_mirror_contact(c, stance) for c in tl.contacts)
