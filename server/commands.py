@@ -38,7 +38,12 @@ def _configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-replay", dest="replay", action="store_false")
     p.add_argument("--record-dir", help="where session logs go ('' turns recording off)")
     p.add_argument("--db", dest="database", help="a search database file (default: built-in)")
-    p.add_argument("--motions", dest="motions_dir", help="the BVH folder the --db was built from")
+    p.add_argument(
+        "--motions",
+        dest="motions_dir",
+        help="the BVH folder the --db was built from, checked against the clips it holds "
+        "(default: use them as held)",
+    )
 
 
 def load_config(args: argparse.Namespace) -> config.Config:

@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -13,8 +14,9 @@ from sparring.server.adapt import offline
 from sparring.server.cli import Command
 from sparring.server.motion import bvh_write, characters, kinematics
 from sparring.server.search import commands as search_commands
-from sparring.server.search import query
+from sparring.server.search import dbfile, query
 from sparring.server.search.clips import ORDERS
+from sparring.server.search.database import Database
 
 
 def _configure_strike(p: argparse.ArgumentParser) -> None:
@@ -27,20 +29,36 @@ def _configure_strike(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--character", default=characters.DEFAULT_CHARACTER)
     p.add_argument("--db", help="database file (default: the built-in library, in memory)")
-    p.add_argument("--motions", help="folder of the database's BVH files (default: built-in)")
+    p.add_argument(
+        "--motions",
+        help="the folder the --db was built from, checked against the clips it holds "
+        "(default: use them as held)",
+    )
     p.add_argument("--out", required=True, help="BVH file to write (metres, Y up)")
     p.add_argument("--json", action="store_true", help="print JSON")
+
+
+def _database(args: argparse.Namespace) -> tuple[Database, Callable[[str], offline.Clip]]:
+    """The database and a clip loader: the file's own clips, or the built-in library's."""
+    if args.db is None:
+        if args.motions is not None:
+            raise ValueError("--motions needs --db (the built-in library has its own clips)")
+        return search_commands.open_database(None), lambda name: offline.load_clip(name, None)
+    loaded = dbfile.load_with_clips(args.db, args.motions)
+    return loaded.db, lambda name: offline.supported_clip(
+        loaded.motions[name], loaded.support_joints[name]
+    )
 
 
 def strike_report(args: argparse.Namespace) -> dict[str, object]:
     """Run the pipeline for the parsed arguments, write the BVH, return the report."""
     char = characters.library()[args.character]
-    db = search_commands.open_database(args.db)
+    db, load_clip = _database(args)
     posture = search_commands.pose_posture(char, offline.GUARD)
     t0 = time.perf_counter()
     res = query.search(db, args.order, args.target, posture, char.height_m)
     t1 = time.perf_counter()
-    clip = offline.load_clip(res.clip, args.motions)
+    clip = load_clip(res.clip)
     shift = np.asarray(res.align_translation_m)
     clip = clip.moved(res.align_yaw_rad, shift)
     out = offline.run(clip, res.start_frame, res.contact_frame, args.order, args.target, char)

@@ -60,15 +60,19 @@ def clip_of(motion: Motion) -> Clip:
     return Clip(gpos, grot, body, motion.frame_time_s)
 
 
+def supported_clip(motion: Motion, support_joint: str | None) -> Clip:
+    """``clip_of(motion)`` with its annotated support foot (None: detected)."""
+    c = clip_of(motion)
+    return Clip(c.gpos_m, c.grot, c.body, c.frame_time_s, pipeline.side_of(support_joint))
+
+
 def load_clip(name: str, folder: str | None) -> Clip:
     """Clip ``name`` from the built-in library (with its annotated support foot), or
     ``folder/name.bvh`` (any unit)."""
     if folder is None:
         from sparring.server.library import catalog
 
-        c = clip_of(catalog.load_motion(name))
-        side = pipeline.side_of(catalog.clip_info(name).support_joint)
-        return Clip(c.gpos_m, c.grot, c.body, c.frame_time_s, side)
+        return supported_clip(catalog.load_motion(name), catalog.clip_info(name).support_joint)
     path = Path(folder) / f"{name}.bvh"
     return clip_of(bvh.read(path, scale=units.guess_scale_file(path)))
 

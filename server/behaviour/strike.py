@@ -23,7 +23,7 @@ from sparring.server.adapt import blend, feet, pipeline
 from sparring.server.adapt import body as bd
 from sparring.server.adapt import representation as rp
 from sparring.server.adapt.offline import Clip
-from sparring.server.config import Config, ConfigError
+from sparring.server.config import Config
 from sparring.server.motion import kinematics
 from sparring.server.motion.characters import Character
 from sparring.server.motion.motion import Motion
@@ -258,15 +258,17 @@ def builtin_planner(search: query.SearchConfig | None = None) -> Planner:
 
 
 def make_planner(cfg: Config) -> Planner:
-    """The planner ``cfg`` asks for: the built-in library, or a database file and its clips."""
+    """The planner ``cfg`` asks for: the built-in library, or a database file with the
+    clips it holds (checked against ``motions_dir`` when one is given)."""
     from sparring.server.adapt import offline
     from sparring.server.search import dbfile
 
     search = query.SearchConfig(w_q=cfg.search.w_posture, w_c=cfg.search.w_constraint)
     if cfg.database is None:
         return builtin_planner(search)
-    folder = cfg.motions_dir
-    if folder is None:
-        raise ConfigError("database needs motions_dir: the folder of BVH clips it was built from")
-    db = dbfile.load(cfg.database)
-    return Planner(db, lambda name: offline.load_clip(name, folder), search)
+    loaded = dbfile.load_with_clips(cfg.database, cfg.motions_dir)
+
+    def load(name: str) -> Clip:
+        return offline.supported_clip(loaded.motions[name], loaded.support_joints[name])
+
+    return Planner(loaded.db, load, search)

@@ -22,12 +22,17 @@ of unknown BVH files can be indexed:
   farthest extension. Every other peak at least half as prominent is a strike too.
 - level: contact height over the actor's height (``LEVELS``).
 
+A clip with a side (a right kick, a left step) can be mirrored
+(``sparring.server.motion.mirror``); ``mirrored`` gives its copy's annotation: the same
+frames, heights and level, sides and joints exchanged.
+
 All lengths are in units of the actor's height while deciding, so the thresholds fit
 any actor size; results are in metres and frames.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -37,6 +42,7 @@ from scipy.signal import find_peaks
 
 from sparring.server.motion import joint_map, kinematics, quat, units
 from sparring.server.motion.joint_map import SIDES, JointMap
+from sparring.server.motion.mirror import swap_side_name
 from sparring.server.motion.motion import Motion
 
 Array = NDArray[np.float64]
@@ -318,3 +324,21 @@ def annotate(motion: Motion, jm: JointMap | None = None) -> Annotation:
     p = kinematics.positions(motion)
     height = joint_map.standing_height_m(motion.skeleton, jm, p, units.floor_m(p, jm))
     return annotate_positions(p, motion.frame_time_s, jm, height)
+
+
+def one_sided(ann: Mapping[str, Any]) -> bool:
+    """Whether an annotation (``Annotation.to_dict`` or a file's entry) has a side."""
+    return ann.get("side") in SIDES
+
+
+def mirrored(ann: Mapping[str, Any], partners: Mapping[str, str]) -> dict[str, Any]:
+    """The annotation of a clip's mirrored copy: side and joints exchanged
+    (``partners``: joint name -> its side partner, ``mirror.partner_names``)."""
+    out = dict(ann)
+    side = out.get("side")
+    out["side"] = {"left": "right", "right": "left"}.get(str(side), side)
+    for key in ("strike_joint", "support_joint"):
+        if out.get(key):
+            out[key] = partners.get(out[key], swap_side_name(out[key]))
+    out["notes"] = [*out.get("notes", ()), f"mirrored copy of a {side} clip"]
+    return out

@@ -96,8 +96,13 @@ def clip_info(name: str) -> ClipInfo:
     raise CatalogError(f"no clip named {name!r} in the library")
 
 
+def clip_bytes(name: str) -> bytes:
+    """The packaged BVH file of clip ``name``, as it is stored (metres, Y up)."""
+    clip_info(name)
+    return (resources.files(__package__) / "clips" / f"{name}.bvh").read_bytes()
+
+
 def load_motion(name: str) -> Motion:
     """The motion of clip ``name``, read from its packaged BVH (metres, Y up)."""
-    clip_info(name)
-    res = resources.files(__package__) / "clips" / f"{name}.bvh"
-    return bvh.parse(res.read_text(encoding="utf-8"), source=f"library/clips/{name}.bvh")
+    text = clip_bytes(name).decode("utf-8")
+    return bvh.parse(text, source=f"library/clips/{name}.bvh")

@@ -11,18 +11,9 @@ import numpy as np
 
 from sparring.server.cli import Command
 from sparring.server.motion import characters
-from sparring.server.search import build, dbfile, features, query, sources
+from sparring.server.search import build, dbfile, features, progress, query, sources
 from sparring.server.search.clips import ORDERS
 from sparring.server.search.database import Database
-
-
-def _bar(stage: str, fraction: float) -> None:
-    """A progress bar on stderr (stdout stays clean for JSON)."""
-    n = int(30 * fraction)
-    sys.stderr.write(f"\r{stage:>8} [{'#' * n}{'.' * (30 - n)}] {fraction:4.0%}")
-    if fraction >= 1.0:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
 
 
 def _configure_build(p: argparse.ArgumentParser) -> None:
@@ -34,16 +25,29 @@ def _configure_build(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--out", required=True, help="database file to write")
     p.add_argument("--clusters", type=int, help="k of k-means (default: about sqrt(poses))")
+    p.add_argument(
+        "--mirror",
+        action="store_true",
+        help="add a mirrored copy of every one-sided clip (<clip>~mirror: a right kick "
+        "gives a left one)",
+    )
 
 
 def _run_build(args: argparse.Namespace) -> int:
-    if args.motions:
-        clips, height = sources.from_folder(args.motions, args.annotations, _bar)
-    else:
-        clips, height = sources.from_library(_bar)
-    db = build.build(clips, height, build.BuildConfig(n_clusters=args.clusters), _bar)
-    dbfile.save(db, args.out)
-    print(json.dumps({"out": args.out, **db.summary()}))
+    t0 = time.perf_counter()
+    items = (
+        sources.folder_items(args.motions, args.annotations)
+        if args.motions
+        else sources.library_items()
+    )
+    with progress.Bars() as bars:
+        got = sources.collect(items, args.mirror, bars)
+        config = build.BuildConfig(n_clusters=args.clusters)
+        db = build.build(got.clips, got.actor_height_m, config, bars)
+    dbfile.save(db, args.out, got.store)
+    # the one line a log gets: what was built, from how much, how long it took
+    summary = {"out": args.out, **db.summary(), "sources": len(items)}
+    print(json.dumps({**summary, "seconds": round(time.perf_counter() - t0, 1)}), flush=True)
     return 0
 
 

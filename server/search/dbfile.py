@@ -1,30 +1,41 @@
 """The database file: a numpy ``.npz`` of plain arrays plus a JSON header, no pickle.
 
 Layout: every array field of ``Database`` under its own name, and ``header``, a
-uint8 array holding UTF-8 JSON ``{"format": "sparring-search-db", "version": 2,
-"actor_height_m", "clips": [...]}``. Loading uses ``allow_pickle=False``, so a file
-cannot run code; any damage (not a zip, truncated, missing or misshapen array,
-other format or version) is one ``DatabaseError`` naming the file.
+uint8 array holding UTF-8 JSON ``{"format": "sparring-search-db", "version": 3,
+"actor_height_m", "clips": [...], "sources": {...}}``; ``sources`` and the arrays
+``source_bytes``/``source_ptr`` are the clips' own BVH files (``store``), so the file
+is all a planner needs. Loading uses ``allow_pickle=False``, so a file cannot run
+code; any damage (not a zip, truncated, missing or misshapen array, other format or
+version, a carried clip that does not parse) is one ``DatabaseError`` naming the file.
+
+``load`` gives the search database alone (``sparring search``); ``load_with_clips``
+also parses and checks every clip, against a motions folder if one is given: it is
+what a planner, or a start-up check, calls.
 """
 
 from __future__ import annotations
 
 import json
 import zipfile
-from dataclasses import asdict, fields
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from sparring.server.motion import bvh, units
+from sparring.server.motion.motion import Motion
+from sparring.server.search import store as st
 from sparring.server.search.database import ClipInfo, Database
 
 FORMAT = "sparring-search-db"
-#: 2: postures from the adaptation's representation, root frames facing where the
-#: fighter faces (version 1 files hold pelvis-heading position clouds: rebuild them).
-VERSION = 2
+#: 3: the clips' BVH files inside (version 2 needed their folder beside it; version 1
+#: held pelvis-heading position clouds): older files are rebuilt, not converted.
+VERSION = 3
 MAX_BYTES = 4 << 30  # a 1000x library is about 0.2 GB; a file declaring more is refused
 _ARRAYS = tuple(f.name for f in fields(Database) if f.name not in ("actor_height_m", "clips"))
+_STORE_ARRAYS = ("source_bytes", "source_ptr")
 
 
 class DatabaseError(ValueError):
@@ -34,17 +45,22 @@ class DatabaseError(ValueError):
 ParseError = DatabaseError
 
 
-def save(db: Database, path: str | Path) -> None:
-    """Write ``db`` to ``path`` (conventionally ``*.npz``; written as given)."""
+def save(db: Database, path: str | Path, store: st.ClipStore | None = None) -> None:
+    """Write ``db`` to ``path`` (conventionally ``*.npz``; written as given), with the
+    ``store`` of its clips (None: a file that needs ``--motions`` to plan)."""
+    if store is not None and [c.clip for c in store.clips] != [c.name for c in db.clips]:
+        raise ValueError("the clip store does not hold the database's clips in its order")
     header = {
         "format": FORMAT,
         "version": VERSION,
         "actor_height_m": db.actor_height_m,
         "clips": [asdict(c) for c in db.clips],
+        "sources": None if store is None else store.header(),
     }
     blob = np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8)
+    arrays = {name: getattr(db, name) for name in _ARRAYS} | (store.arrays() if store else {})
     with open(path, "wb") as fh:
-        np.savez_compressed(fh, header=blob, **{name: getattr(db, name) for name in _ARRAYS})
+        np.savez_compressed(fh, header=blob, **arrays)
 
 
 def _header(raw: Any, path: Path) -> dict[str, Any]:
@@ -96,14 +112,15 @@ def _check_values(db: Database, path: Path) -> None:
             raise DatabaseError(f"{path}: array {name!r} has non-finite values")
 
 
-def load(path: str | Path) -> Database:
-    """Read a database file (``DatabaseError`` naming it if it is unusable)."""
-    path = Path(path)
+def _read(path: Path, extra: tuple[str, ...] = ()) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The header, the arrays ``_ARRAYS`` and those of ``extra`` the file has
+    (DatabaseError if it is unreadable)."""
     try:
         _check_members(path)
         with np.load(path, allow_pickle=False) as z:
             doc = _header(z["header"], path)
-            arrays = {name: z[name] for name in _ARRAYS}
+            present = tuple(n for n in extra if n in z.files)
+            return doc, {name: z[name] for name in _ARRAYS + present}
     except DatabaseError:
         raise
     except FileNotFoundError:
@@ -112,6 +129,9 @@ def load(path: str | Path) -> Database:
         raise DatabaseError(
             f"{path}: not a readable database file ({type(exc).__name__}: {exc})"
         ) from None
+
+
+def _database(doc: dict[str, Any], arrays: dict[str, Any], path: Path) -> Database:
     try:
         clips = tuple(ClipInfo(**c) for c in doc["clips"])
         db = Database(actor_height_m=float(doc["actor_height_m"]), clips=clips, **arrays)
@@ -120,3 +140,64 @@ def load(path: str | Path) -> Database:
         return db
     except (KeyError, TypeError, ValueError, IndexError) as exc:
         raise DatabaseError(f"{path}: inconsistent database ({exc})") from None
+
+
+def load(path: str | Path) -> Database:
+    """Read a database file (``DatabaseError`` naming it if it is unusable)."""
+    path = Path(path)
+    return _database(*_read(path), path)
+
+
+@dataclass(frozen=True, eq=False)
+class Loaded:
+    """A database with its clips: each clip's motion (metres) and annotated support
+    joint (None: the pipeline detects it), by clip name."""
+
+    db: Database
+    motions: Mapping[str, Motion]
+    support_joints: Mapping[str, str | None]
+
+
+def load_with_clips(path: str | Path, motions_dir: str | Path | None = None) -> Loaded:
+    """A database file and every clip it was built from, parsed and checked.
+
+    The clips come from the file; ``motions_dir``, if given, must hold the very files
+    they were built from (each missing or changed one is a DatabaseError naming it).
+    A file saved without its clips takes them from ``motions_dir``.
+    """
+    path = Path(path)
+    doc, arrays = _read(path, _STORE_ARRAYS)
+    db = _database(doc, {k: arrays[k] for k in _ARRAYS}, path)
+    try:
+        if doc.get("sources") is None:
+            return _from_folder(db, path, motions_dir)
+        store = st.ClipStore.parse(doc["sources"], *(arrays[k] for k in _STORE_ARRAYS))
+        if [c.clip for c in store.clips] != [c.name for c in db.clips]:
+            raise st.SourceError("its sources do not name its clips")
+        if motions_dir is not None:
+            store.check_folder(motions_dir)
+        return Loaded(db, store.motions(), store.support_joints())
+    except DatabaseError:
+        raise
+    except (KeyError, TypeError, IndexError) as exc:
+        raise DatabaseError(f"{path}: inconsistent sources ({type(exc).__name__}: {exc})") from None
+    except ValueError as exc:  # SourceError, BvhError, a mirror that does not fit
+        raise DatabaseError(f"{path}: {exc}") from None
+
+
+def _from_folder(db: Database, path: Path, folder: str | Path | None) -> Loaded:
+    """The clips of a file saved without them, read from ``folder/<clip>.bvh``."""
+    if folder is None:
+        raise DatabaseError(
+            f"{path}: holds no clips: give the folder it was built from (--motions) "
+            "or rebuild it with `sparring db build`"
+        )
+    motions = {}
+    for c in db.clips:
+        clip_path = Path(folder) / f"{c.name}.bvh"
+        if Path(c.name).name != c.name:
+            raise DatabaseError(f"{path}: clip name {c.name!r} is not a plain file name")
+        if not clip_path.is_file():
+            raise DatabaseError(f"{clip_path}: missing (clip {c.name} of {path})")
+        motions[c.name] = bvh.read(clip_path, scale=units.guess_scale_file(clip_path))
+    return Loaded(db, motions, {c.name: None for c in db.clips})

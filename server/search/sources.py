@@ -4,21 +4,29 @@ A folder may hold any skeleton convention and length unit (``units.guess_scale``
 clips missing from the annotations file are annotated from the motion itself
 (``sparring.server.library.annotate``), and each clip's facing is estimated
 (``features.estimate_facing``). The actor's height is the median of the clips'.
+
+``collect`` also keeps each source file's bytes (``store``), so the database file
+holds its clips, and can add a mirrored copy of every one-sided clip (a right kick
+gives a left one, ``<clip>~mirror``), mirrored across the clip's sagittal plane: the
+plane along its facing through the floor under its pelvis at its first start frame.
 """
 
 from __future__ import annotations
 
 import json
 import logging
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from sparring.server.motion import bvh, units
+from sparring.server.library import annotate
+from sparring.server.motion import mirror, units
 from sparring.server.motion.motion import Motion
 from sparring.server.search import clips as clipmod
+from sparring.server.search import store
 from sparring.server.search.clips import ClipFeatures
 
 log = logging.getLogger(__name__)
@@ -42,10 +50,6 @@ def read_annotations(path: str | Path | None) -> dict[str, dict[str, Any]]:
 
 
 def _auto(motion: Motion) -> dict[str, Any]:
-    from sparring.server.library import (
-        annotate,  # written in parallel; only needed for unannotated clips
-    )
-
     return dict(annotate.annotate(motion).to_dict())
 
 
@@ -65,50 +69,110 @@ def features_of(
     return clip, height
 
 
-def from_motions(
-    motions: Iterable[tuple[str, Motion]], annotations: dict[str, dict[str, Any]],
-    total: int, progress: Progress | None = None, facing_rad: float | None = None,
-) -> tuple[list[ClipFeatures], float]:  # fmt: skip
-    """Features of named motions (annotated from ``annotations`` or automatically);
-    ``facing_rad``: every clip's facing yaw, None to estimate each."""
-    out, heights = [], []
-    for i, (name, motion) in enumerate(motions):
-        ann = annotations.get(name) or _auto(motion)
-        clip, h = features_of(motion, name, ann, facing_rad)
+@dataclass(frozen=True)
+class Item:
+    """One clip to read: its file, the annotation if one is given (None: automatic), the
+    facing yaw if known (None: estimated) and the annotated support joint (None: detected)."""
+
+    file: store.SourceFile
+    data: bytes
+    ann: dict[str, Any] | None = None
+    facing_rad: float | None = None
+    support_joint: str | None = None
+
+    @property
+    def name(self) -> str:
+        return Path(self.file.name).stem
+
+
+@dataclass(frozen=True, eq=False)
+class Collected:
+    """The clips' search features, the actor's height, and the store of their sources."""
+
+    clips: list[ClipFeatures]
+    actor_height_m: float
+    store: store.ClipStore
+
+
+def _mirrored(
+    item: Item, index: int, motion: Motion, ann: dict[str, Any], clip: ClipFeatures
+) -> tuple[ClipFeatures, store.ClipSource]:
+    """The mirrored copy of a one-sided clip: across its sagittal plane at its first start."""
+    root = clip.roots[clip.first_start]
+    plane = mirror.Plane(float(root[0]), (float(root[1]), float(root[2])))
+    partners = mirror.partner_names(motion.skeleton)
+    name = item.name + store.MIRROR_SUFFIX
+    copy, _ = features_of(
+        mirror.mirror(motion, plane), name, annotate.mirrored(ann, partners), plane.facing_rad
+    )
+    support = partners.get(item.support_joint or "", None)
+    return copy, store.ClipSource(name, index, support, plane)
+
+
+def collect(
+    items: Sequence[Item], mirrored: bool = False, progress: Progress | None = None
+) -> Collected:
+    """Features and sources of ``items`` (``mirrored``: and of mirrored copies of their
+    one-sided clips, named ``<clip>~mirror``)."""
+    out, heights, sources = [], [], []
+    for i, item in enumerate(items):
+        motion = store.parse_source(item.file, item.data)
+        ann = item.ann or _auto(motion)
+        clip, h = features_of(motion, item.name, ann, item.facing_rad)
         out.append(clip)
         heights.append(h)
+        sources.append(store.ClipSource(item.name, i, item.support_joint))
+        if mirrored and annotate.one_sided(ann):
+            copy, source = _mirrored(item, i, motion, ann, clip)
+            out.append(copy)
+            sources.append(source)
         if progress:
-            progress("clips", (i + 1) / total)
-    return out, float(np.median(heights))
+            progress("clips", (i + 1) / len(items))
+    st = store.from_sources(((it.file, it.data) for it in items), sources)
+    return Collected(out, float(np.median(heights)), st)
+
+
+def folder_items(folder: str | Path, annotations: str | Path | None = None) -> list[Item]:
+    """Every ``*.bvh`` of ``folder`` (units guessed per file), annotated from the file
+    ``annotations`` where it has the clip."""
+    paths = sorted(Path(folder).glob("*.bvh"))
+    if not paths:
+        raise ValueError(f"{folder}: no BVH files")
+    anns = read_annotations(annotations)
+    items = []
+    for p in paths:
+        data = p.read_bytes()
+        scale = units.guess_scale(units.header_skeleton(data.decode("utf-8"), str(p)))
+        items.append(
+            Item(store.SourceFile(p.name, store.sha256(data), scale), data, anns.get(p.stem))
+        )
+    return items
+
+
+def library_items() -> list[Item]:
+    """The built-in library (server/library/catalog.py), authored facing +Z (yaw 0)."""
+    from sparring.server.library import catalog
+
+    items = []
+    for info in catalog.load_catalog():
+        data = catalog.clip_bytes(info.name)
+        f = store.SourceFile(f"{info.name}.bvh", store.sha256(data), 1.0)
+        items.append(Item(f, data, _info_dict(info), 0.0, info.support_joint))
+    return items
 
 
 def from_folder(
     folder: str | Path, annotations: str | Path | None = None, progress: Progress | None = None
 ) -> tuple[list[ClipFeatures], float]:
     """Every ``*.bvh`` of ``folder`` (units guessed per file), and the actor height."""
-    paths = sorted(Path(folder).glob("*.bvh"))
-    if not paths:
-        raise ValueError(f"{folder}: no BVH files")
-    anns = read_annotations(annotations)
-
-    def motions() -> Iterable[tuple[str, Motion]]:
-        for p in paths:
-            yield p.stem, bvh.read(p, scale=units.guess_scale_file(p))
-
-    return from_motions(motions(), anns, len(paths), progress)
+    c = collect(folder_items(folder, annotations), progress=progress)
+    return c.clips, c.actor_height_m
 
 
 def from_library(progress: Progress | None = None) -> tuple[list[ClipFeatures], float]:
-    """The built-in library (server/library/catalog.py) and its actor's height.
-
-    Its clips are authored facing +Z (the behaviour plays them so): facing yaw 0.
-    """
-    from sparring.server.library import catalog
-
-    infos = list(catalog.load_catalog())
-    anns = {i.name: _info_dict(i) for i in infos}
-    pairs = ((i.name, catalog.load_motion(i.name)) for i in infos)
-    return from_motions(pairs, anns, len(infos), progress, facing_rad=0.0)
+    """The built-in library's clips and its actor's height."""
+    c = collect(library_items(), progress=progress)
+    return c.clips, c.actor_height_m
 
 
 def _info_dict(info: Any) -> dict[str, Any]:
