@@ -15,6 +15,7 @@ from typing import TextIO
 from tqdm import tqdm
 
 _STEPS = 100
+_FORMAT = "{desc} {percentage:3.0f}%|{bar}| {elapsed}"  # a stage's share, not items per second
 
 
 class Bars:
@@ -33,7 +34,9 @@ class Bars:
         if stage != self._stage or self._bar is None:
             self._finish()
             self._stage = stage
-            self._bar = tqdm(total=_STEPS, desc=f"{stage:>8}", file=self._stream, leave=True)
+            self._bar = tqdm(
+                total=_STEPS, desc=f"{stage:>8}", file=self._stream, bar_format=_FORMAT
+            )
         self._bar.update(min(_STEPS, round(_STEPS * fraction)) - self._bar.n)
 
     def _finish(self, done: bool = True) -> None:
