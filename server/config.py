@@ -83,7 +83,7 @@ class Config:
     database: str | None = (
         None  # a search database file (sparring db build); None: the built-in library
     )
-    motions_dir: str | None = None  # the BVH clips that database was built from
+    motions_dir: str | None = None  # optional: checked to hold the files the database holds
     record_dir: str | None = "~/.local/state/sparring/sessions"  # session logs; "" or None: off
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     search: SearchConfig = field(default_factory=SearchConfig)
