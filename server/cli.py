@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "sparring.server.library.commands",
     "sparring.server.search.commands",
     "sparring.server.adapt.commands",
+    "sparring.server.quality.commands",
     "sparring.server.commands",
     "sparring.bench.commands",
 )
