@@ -130,9 +130,7 @@ def _foot_skating(
     return contacts.detect(pts, standing, dt_s)
 
 
-def measure(
-    skeleton: Skeleton, grot: Array, gpos_m: Array, dt_s: float, roles: Roles
-) -> Quality:
+def measure(skeleton: Skeleton, grot: Array, gpos_m: Array, dt_s: float, roles: Roles) -> Quality:
     """The figures of FK output ``grot`` ``(F, J, 4)``, ``gpos_m`` ``(F, J, 3)``."""
     names = skeleton.names
     body = np.flatnonzero(_below(skeleton, roles.pelvis) | (np.arange(len(names)) == roles.pelvis))
