@@ -38,30 +38,43 @@ def _configure_strike(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
-def _database(args: argparse.Namespace) -> tuple[Database, Callable[[str], offline.Clip]]:
+def database(
+    path: str | None, motions: str | None
+) -> tuple[Database, Callable[[str], offline.Clip]]:
     """The database and a clip loader: the file's own clips, or the built-in library's."""
-    if args.db is None:
-        if args.motions is not None:
+    if path is None:
+        if motions is not None:
             raise ValueError("--motions needs --db (the built-in library has its own clips)")
         return search_commands.open_database(None), lambda name: offline.load_clip(name, None)
-    loaded = dbfile.load_with_clips(args.db, args.motions)
+    loaded = dbfile.load_with_clips(path, motions)
     return loaded.db, lambda name: offline.supported_clip(
         loaded.motions[name], loaded.support_joints[name]
     )
 
 
+def strike(
+    db: Database,
+    order: str,
+    target_m: np.ndarray,
+    char: characters.Character,
+    load_clip: Callable[[str], offline.Clip],
+) -> tuple[query.SearchResult, offline.Result, float]:
+    """What ``sparring strike`` plays: search ``db`` from the guard, align the clip
+    (``load_clip``, see ``database``), ``offline.run``; and the search's seconds."""
+    posture = search_commands.pose_posture(char, offline.GUARD)
+    t0 = time.perf_counter()
+    res = query.search(db, order, target_m, posture, char.height_m)
+    search_s = time.perf_counter() - t0
+    clip = load_clip(res.clip).moved(res.align_yaw_rad, np.asarray(res.align_translation_m))
+    out = offline.run(clip, res.start_frame, res.contact_frame, order, target_m, char)
+    return res, out, search_s
+
+
 def strike_report(args: argparse.Namespace) -> dict[str, object]:
     """Run the pipeline for the parsed arguments, write the BVH, return the report."""
     char = characters.library()[args.character]
-    db, load_clip = _database(args)
-    posture = search_commands.pose_posture(char, offline.GUARD)
-    t0 = time.perf_counter()
-    res = query.search(db, args.order, args.target, posture, char.height_m)
-    t1 = time.perf_counter()
-    clip = load_clip(res.clip)
-    shift = np.asarray(res.align_translation_m)
-    clip = clip.moved(res.align_yaw_rad, shift)
-    out = offline.run(clip, res.start_frame, res.contact_frame, args.order, args.target, char)
+    db, load_clip = database(args.db, args.motions)
+    res, out, search_s = strike(db, args.order, args.target, char, load_clip)
     bvh_write.write(args.out, out.motion)
     joint = char.strike_joint(args.order)
     m = out.motion
@@ -78,7 +91,7 @@ def strike_report(args: argparse.Namespace) -> dict[str, object]:
         "target_m": [float(v) for v in args.target],
         "error_m": round(float(np.linalg.norm(hit - args.target)), 6),
         "reachable": bool(out.strike.reachable),
-        "search_ms": round((t1 - t0) * 1e3, 3),
+        "search_ms": round(search_s * 1e3, 3),
         # adaptation alone (scale, feet, constraint solve), not loading, guard or blending
         "adapt_us_per_frame": round(out.adapt_s * 1e6 / max(out.strike.lrot.shape[0], 1), 1),
     }

@@ -5,7 +5,7 @@ built-in guard on the character, at the origin, facing +Z; the search picks a cl
 and the yaw/shift that aligns it to that posture; the clip is encoded on the actor
 (or on a capture's own body, through its joint map), adapted onto the character
 with its feet planted where the guard has them, and joined to the guard before
-and after by inertialisation.
+and after by inertialisation; no joint ends under the floor (``lifted``).
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from sparring.server.adapt import representation as rp
 from sparring.server.motion import bvh, joint_map, kinematics, quat, units
 from sparring.server.motion.characters import Character
 from sparring.server.motion.motion import Motion
+from sparring.server.motion.skeleton import Skeleton
 
 Array = NDArray[np.float64]
 GUARD = "guard"
@@ -89,6 +90,20 @@ def guard_on(character: Character, n_frames: int) -> tuple[Array, Array, Array]:
     return lrot, lpos[:, 0], feet.toe_bases(posed.gpos_m[0])
 
 
+def lifted(skeleton: Skeleton, lrot: Array, root_m: Array) -> Array:
+    """Root positions ``(F, 3)`` raised, frame by frame, by the depth of the lowest joint
+    under the floor. The solved strike keeps every foot joint above the floor itself;
+    this catches the blends, whose decaying rotation offsets can swing a toe under it
+    (a frame lifted is a foot floating by that depth: blends that plan the feet are
+    the real fix)."""
+    lpos = np.broadcast_to(skeleton.offsets_m, (*lrot.shape[:-1], 3)).copy()
+    lpos[:, 0] = root_m
+    lowest = kinematics.forward(skeleton, lrot, lpos)[1][..., 1].min(axis=-1)
+    out = np.array(root_m, dtype=np.float64)
+    out[:, 1] += np.maximum(-lowest, 0.0)
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class Result:
     """The whole motion (guard, strike, guard) on the character, the adapted strike,
@@ -128,6 +143,6 @@ def run(
     tail_root = tail_root + (root[-1] - tail_root[0]) * np.array([1.0, 0, 1])  # guard in place
     tail_rot, tail_root = blend.inertialize(lrot[-2:], root[-2:], tail_rot, tail_root, dt)
     all_rot = np.concatenate((lead_rot, lrot, tail_rot))
-    all_root = np.concatenate((lead_root, root, tail_root))
+    all_root = lifted(character.skeleton, all_rot, np.concatenate((lead_root, root, tail_root)))
     motion = Motion.from_root(character.skeleton, all_root, all_rot, dt)
     return Result(motion, s, LEAD_FRAMES + contact - begin, support, begin, adapt_s)

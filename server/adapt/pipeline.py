@@ -5,7 +5,7 @@ picked (already turned and moved into the fighter's root frame, on the actor):
 encode once, decode onto the character(s) with the feet planned from the contacts,
 then solve frame by frame towards p(t) + d(t), d interpolated from 0 at the start
 of the strike (for kicks: when the kicking foot leaves the floor) to X - M(t_c) at
-contact and back to 0 by the end (kicks: before the foot lands again).
+contact and back to 0 by the end (kicks: before the foot's landing eases in).
 """
 
 from __future__ import annotations
@@ -49,7 +49,10 @@ class Strike:
 
 
 def window(order: str, planted: NDArray[np.bool_], contact: int) -> tuple[int, int]:
-    """First and last frame of d(t): a kick's, between its foot's lift-off and landing."""
+    """First and last frame of d(t): a kick's, from its foot's lift-off to
+    ``feet.RAMP_FRAMES`` before it lands (where the foot's plant starts easing in, so
+    d(t) never pushes a landing foot into the floor or away from its plant), and at
+    least one frame past contact."""
     n = planted.shape[0]
     if not order.startswith("kick"):
         return 0, n - 1
@@ -57,8 +60,10 @@ def window(order: str, planted: NDArray[np.bool_], contact: int) -> tuple[int, i
     before = np.flatnonzero(foot[:contact])
     after = np.flatnonzero(foot[contact:])
     start = int(before[-1]) if before.size else 0
-    end = contact + int(after[0]) if after.size else n - 1
-    return start, max(end, contact)
+    if not after.size:
+        return start, n - 1
+    landing = contact + int(after[0])
+    return start, min(max(landing - ft.RAMP_FRAMES, contact + 1), max(landing, contact))
 
 
 def plan_feet(

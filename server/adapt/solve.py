@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from sparring.server.adapt import body as bd
 from sparring.server.adapt import limb, vec
 from sparring.server.adapt.body import Body
-from sparring.server.adapt.decode import Posed, swing_limbs
+from sparring.server.adapt.decode import FLOOR_CLEARANCE_M, Posed, swing_limbs
 
 Array = NDArray[np.float64]
 Index = NDArray[np.int64]
@@ -171,6 +171,17 @@ def _turn(g: Array, r: Array, joints: Index, pivot: Array, to: Array, m: Array) 
     r[..., joints, :, :] = m1 @ r[..., joints, :, :]
 
 
+def above_floor(g: Array, c: Chain, target: Array) -> Array:
+    """``target`` raised where reaching it would take a joint of the hand or foot (which
+    moves rigidly with the strike point) under ``FLOOR_CLEARANCE_M``: the floor
+    constraint of the limb the solver moves (the rest of the body only turns about
+    pivots above its planted foot)."""
+    lowest = g[..., c.distal, 1].min(axis=-1) - g[..., c.effector, 1]
+    out = target.copy()
+    out[..., 1] = np.maximum(target[..., 1], FLOOR_CLEARANCE_M - lowest)
+    return out
+
+
 def _apply(p: Posed, body: Body, c: Chain, target: Array, m_i: Array | None, m_o: Array) -> Posed:
     g, r = p.gpos_m.copy(), p.rot_m.copy()
     k = c.limb
@@ -185,7 +196,7 @@ def _apply(p: Posed, body: Body, c: Chain, target: Array, m_i: Array | None, m_o
     root, old_end = g[..., bd.LIMB_ROOT[k], :], g[..., bd.LIMB_END[k], :].copy()
     h = g[..., c.effector, :] - old_end
     a_m, b_m = (x[..., k] for x in body.limb_m())
-    end, _ = limb.reach(root, target - h, a_m, b_m)
+    end, _ = limb.reach(root, above_floor(g, c, target) - h, a_m, b_m)
     swivel[..., k, :] = limb.carry_swivel(swivel[..., k, :], old_end - root, end - root)
     g[..., c.distal, :] += (end - old_end)[..., None, :]
     g[..., bd.LIMB_MID[k], :] = limb.middle(root, end, swivel[..., k, :], a_m, b_m)

@@ -5,12 +5,14 @@ For a hinge root -> middle -> end (hip, knee, ankle), the bend normal is
 thigh, so ``n`` expressed in the root joint's own frame keeps one direction; the
 clip's reference is the sum of those local normals over all frames (bent frames
 weigh most, near-straight ones almost nothing). Between two consecutive frames, both
-bent at least ``BENT_RAD``, the hinge flips when either
+bent between ``BENT_RAD`` and ``FOLDED_RAD``, the hinge flips when either
 - the bend's sign against the reference reverses (it bends backwards), or
 - the middle joint's direction about the root -> end axis turns by more than
   ``SWING_RAD`` (the knee swinging round its limb line faster than any leg can).
 Near full extension the normal is noise, so frames bent less than ``BENT_RAD`` never
-count: a leg straightening and bending again the same way is no flip.
+count: a leg straightening and bending again the same way is no flip. Folded past
+``FOLDED_RAD`` (beyond a human elbow's 145 degrees) the two segments are nearly
+parallel again and the normal as ill-defined.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from sparring.server.motion import quat
 Array = NDArray[np.float64]
 Index = NDArray[np.int64]
 BENT_RAD = np.deg2rad(15.0)
+FOLDED_RAD = np.deg2rad(150.0)
 SWING_RAD = np.deg2rad(90.0)
 
 
@@ -62,7 +65,8 @@ def swing_rad(gpos_m: Array, hinges: Index) -> Array:
 def flips(gpos_m: Array, grot: Array, hinges: Index) -> NDArray[np.bool_]:
     """``(F - 1, H)`` flips (module docstring) of ``(H, 3)`` hinges, given FK output
     ``gpos_m`` ``(F, J, 3)`` and ``grot`` ``(F, J, 4)``."""
-    bent = bend_rad(gpos_m, hinges) >= BENT_RAD
+    bend = bend_rad(gpos_m, hinges)
+    bent = (bend >= BENT_RAD) & (bend <= FOLDED_RAD)
     both = bent[1:] & bent[:-1]
     turned = _sign_flips(gpos_m, grot, hinges) | (swing_rad(gpos_m, hinges) > SWING_RAD)
     return np.asarray(both & turned)

@@ -96,6 +96,12 @@ def test_a_knee_straightening_and_bending_back_is_no_flip() -> None:
     assert measure(leg_bvh(standing_root(10), knee)).flips == {}
 
 
+def test_a_hinge_folded_flat_flipping_over_is_not_counted() -> None:
+    # past 150 degrees the segments are nearly parallel: the bend plane is noise again
+    knee = np.array([160.0] * 6 + [-160.0] * 4)
+    assert measure(leg_bvh(standing_root(10), knee)).flips == {}
+
+
 def test_a_knee_swinging_round_its_limb_line_in_one_frame_is_a_flip() -> None:
     gpos = np.zeros((2, 4, 3))
     gpos[:, 0] = (0.0, 1.0, 0.0)

@@ -1,0 +1,193 @@
+"""Issue 11's motion-quality targets on what `sparring strike` produces today.
+
+Every character x every order x a grid of comfortable targets, for the built-in
+library and databases built (once per session, with `sparring db build`) from
+../shared/mocap/accad-male2 and ../shared/mocap/bandai-namco-1 (``--mirror``: Bandai's
+only kick is a right one). Each strike is written as BVH text and measured from that
+text alone (``sparring.server.quality``).
+
+A target a database misses today is a strict xfail naming the measured figure, so it
+turns into a failing "XPASS" (and must become a plain test) the day a fix meets it.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sparring.server import cli
+from sparring.server.adapt import commands as adapt_commands
+from sparring.server.adapt import offline
+from sparring.server.motion import bvh, bvh_write, characters, kinematics
+from sparring.server.quality import contacts, figures
+from sparring.server.search.database import Database
+from tests.conftest import MOCAP
+
+CHARS = list(characters.library().values())
+Loader = Callable[[str], offline.Clip]
+ORDERS = ("kick-left", "kick-right", "punch-left", "punch-right")
+#: Capture folders and their extra `db build` flags.
+SOURCES = {"accad": (MOCAP / "accad-male2", []), "bandai": (MOCAP / "bandai-namco-1", ["--mirror"])}
+
+#: Issue 11's targets.
+PELVIS_RATIO_MIN = 0.70
+LOWEST_JOINT_MIN_M = -0.01
+SUPPORT_SKATING_MAX_M = 0.01
+CONTACT_SKATING_MAX_M = 0.02
+JOINT_SPEED_MAX_M_S = 15.0
+ROOT_SPEED_MAX_M_S = 4.0
+BONE_CHANGE_MAX_M = 1e-6  # "exact", at the BVH text's precision
+HIT_MAX_M = 0.01
+
+
+def targets(order: str, height_m: float) -> list[np.ndarray]:
+    """Comfortable targets for a fighter ``height_m`` tall at the origin facing +Z:
+    a head-high, a chest-high and a body strike, on the striking side or centred."""
+    s, side = height_m / 1.75, (1.0 if order.endswith("left") else -1.0)
+    if order.startswith("punch"):
+        rows = [(0.12 * side, 1.35, 0.5), (0.0, 1.2, 0.55), (0.08 * side, 1.05, 0.5)]
+    else:
+        rows = [(0.15 * side, 1.0, 0.65), (0.1 * side, 0.7, 0.7), (0.1 * side, 0.55, 0.7)]
+    return [np.array(r) * s for r in rows]
+
+
+@dataclass(frozen=True)
+class Row:
+    """One produced strike and its figures."""
+
+    case: str
+    clip: str
+    quality: figures.Quality
+    support_skating_m: float
+    hit_m: float
+    reachable: bool
+
+
+@pytest.fixture(scope="session")
+def databases(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """A self-contained database file per capture, built once with `sparring db build`."""
+    out = tmp_path_factory.mktemp("quality-db")
+    built = {}
+    for name, (folder, flags) in SOURCES.items():
+        path = out / f"{name}.npz"
+        assert cli.main(["db", "build", str(folder), *flags, "--out", str(path)]) == 0
+        built[name] = path
+    return built
+
+
+def _row(db: Database, load: Loader, ch: characters.Character, order: str, t: np.ndarray) -> Row:
+    res, out, _ = adapt_commands.strike(db, order, t, ch, load)
+    m = bvh.parse(bvh_write.dumps(out.motion))  # measured from the BVH text alone
+    gpos = kinematics.positions(m)
+    first, last = out.strike.window  # d(t)'s window: the support foot is held over it
+    lead = offline.LEAD_FRAMES
+    support = m.skeleton.index(("LeftToeBase", "RightToeBase")[out.support])
+    ball = gpos[lead + first : lead + last + 1, support]
+    hit = gpos[out.contact_frame, m.skeleton.index(ch.strike_joint(order))]
+    return Row(
+        f"{ch.name} {order} {np.round(t, 2).tolist()}",
+        res.clip,
+        figures.measure_motion(m),
+        float(contacts.path_length_m(ball)),
+        float(np.linalg.norm(hit - t)),
+        bool(out.strike.reachable),
+    )
+
+
+_ROWS: dict[str, list[Row]] = {}
+
+
+def rows(name: str, databases: dict[str, Path]) -> list[Row]:
+    """Every strike of the grid on database ``name`` (computed once per session)."""
+    if name not in _ROWS:
+        path = databases.get(name)
+        db, load = adapt_commands.database(None if path is None else str(path), None)
+        _ROWS[name] = [
+            _row(db, load, ch, order, t)
+            for ch, order in itertools.product(CHARS, ORDERS)
+            for t in targets(order, ch.height_m)
+        ]
+    return _ROWS[name]
+
+
+@dataclass(frozen=True)
+class Target:
+    """One of issue 11's targets: a figure of each row, and the bound it must keep."""
+
+    figure: str
+    bound: float
+    at_least: bool  # True: figure >= bound; False: figure <= bound
+
+    def value(self, row: Row) -> float:
+        if self.figure == "flips":
+            return float(row.quality.n_flips)
+        if self.figure == "hit_m":  # an unreachable comfortable target counts as a miss
+            return row.hit_m if row.reachable else float("inf")
+        source = row if hasattr(row, self.figure) else row.quality
+        return float(getattr(source, self.figure))
+
+    def worst(self, table: list[Row]) -> tuple[float, Row]:
+        pick = min if self.at_least else max
+        row = pick(table, key=self.value)
+        return self.value(row), row
+
+    def met(self, value: float) -> bool:
+        return value >= self.bound if self.at_least else value <= self.bound
+
+
+TARGETS = {
+    "pelvis": Target("pelvis_ratio", PELVIS_RATIO_MIN, True),
+    "floor": Target("lowest_joint_m", LOWEST_JOINT_MIN_M, True),
+    "support_skating": Target("support_skating_m", SUPPORT_SKATING_MAX_M, False),
+    "contact_skating": Target("worst_skating_m", CONTACT_SKATING_MAX_M, False),
+    "joint_speed": Target("peak_joint_speed_m_s", JOINT_SPEED_MAX_M_S, False),
+    "root_speed": Target("root_speed_m_s", ROOT_SPEED_MAX_M_S, False),
+    "bones": Target("bone_change_m", BONE_CHANGE_MAX_M, False),
+    "flips": Target("flips", 0.0, False),
+    "hit": Target("hit_m", HIT_MAX_M, False),
+}
+
+_BLEND_IN = "all of it in the blend into the strike (inertialised, no foot constraint)"
+#: (database, target) pairs missed today: the worst figure measured (at the commit that
+#: wrote them; strikes missing / strikes in the grid) and where it comes from.
+FAILING: dict[tuple[str, str], str] = {
+    ("library", "support_skating"): f"3.3 cm, giant kick-right kick-free-right, 22/72: {_BLEND_IN}",
+    ("library", "contact_skating"): "6.4 cm, stocky kick-right kick-free-right, 29/72: the blend "
+    "in and the return to guard",
+    ("accad", "support_skating"): f"36 cm, lanky punch-right Male2_E6_HookRight, 44/72: "
+    f"{_BLEND_IN}",
+    ("accad", "contact_skating"): "11.6 cm, master punch-right Male2_E4_CrossRight, 72/72: the "
+    "capture's own foot travel after the solved window, and the blends",
+    ("accad", "joint_speed"): "18.1 m/s, giant kick-left Male2_G14_RoundhouseBodyLeft, 4/72",
+    ("accad", "root_speed"): "6.0 m/s, lanky kick-left Male2_G1_SidekickLeadingLeft, 4/72",
+    ("accad", "flips"): "5 elbow flips, giant punch-left Male2_E7_UppercutLeft, 18/72",
+    ("bandai", "support_skating"): "6.1 cm, lanky punch-left punch_normal_002~mirror, 29/72: "
+    f"{_BLEND_IN}",
+    ("bandai", "contact_skating"): "5.3 cm, lanky punch-left punch_normal_001, 54/72",
+    ("bandai", "root_speed"): "5.0 m/s, longlegs kick-right kick_normal_001, 15/72",
+    ("bandai", "flips"): "8 elbows swinging > 90 degrees round their limb line in a frame, "
+    "lanky punch-left punch_normal_002~mirror, 54/72",
+}
+
+
+def _cases() -> list[object]:
+    out = []
+    for db, name in itertools.product(("library", "accad", "bandai"), TARGETS):
+        why = FAILING.get((db, name))
+        marks = [pytest.mark.xfail(strict=True, reason=why)] if why else []
+        out.append(pytest.param(db, name, marks=marks, id=f"{db}-{name}"))
+    return out
+
+
+@pytest.mark.parametrize(("db", "target"), _cases())
+def test_every_strike_meets_the_quality_target(
+    db: str, target: str, databases: dict[str, Path]
+) -> None:
+    t = TARGETS[target]
+    value, row = t.worst(rows(db, databases))
+    assert t.met(value), f"{target}: {value:.4g} (bound {t.bound}) on {row.case} ({row.clip})"
