@@ -225,3 +225,12 @@ def test_the_quality_command_names_a_bad_file_and_exits_2(tmp_path: object) -> N
         capture_output=True, text=True,
     )  # fmt: skip
     assert out.returncode == 2 and "bad.bvh" in out.stderr
+
+
+def test_pelvis_paths_compare_in_leg_lengths() -> None:
+    src = np.zeros((4, 3))
+    src[:, 2] = [0.0, 0.1, 0.2, 0.3]  # 0.3 m forward on 1 m legs
+    out = src * 1.2 + [5.0, 0.0, 5.0]  # the same path on 1.2 m legs, elsewhere
+    assert figures.path_distance_legs(out, 1.2, src, 1.0) == pytest.approx(0.0)
+    pinned = np.tile(out[:1], (4, 1))  # the pipeline pulled the travel back
+    assert figures.path_distance_legs(pinned, 1.2, src, 1.0) == pytest.approx(0.3)
