@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
+import os
 import socket
 import subprocess
 import sys
 import threading
 import time
 import urllib.request
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import IO, Any
 
 from sparring.server import app, config
 from sparring.server.behaviour.clips import ClipLibrary, builtin_library
@@ -123,9 +124,18 @@ def free_tcp_port() -> int:
 
 @contextmanager
 def subprocess_server(
-    *extra: str, token: str = "test-token", timeout_s: float = 30.0
+    *extra: str,
+    token: str = "test-token",
+    timeout_s: float = 30.0,
+    env: dict[str, str] | None = None,
+    preexec_fn: Callable[[], None] | None = None,
+    stderr: int | IO[bytes] = subprocess.PIPE,
 ) -> Iterator[Remote]:
-    """``sparring serve`` on free ports, replay off unless ``extra`` turns it on."""
+    """``sparring serve`` on free ports, replay off unless ``extra`` turns it on.
+
+    ``env``: added to this process's environment; ``preexec_fn``: run in the child before
+    it starts (e.g. to lower a resource limit); ``stderr``: where the server's goes.
+    """
     http, osc, dtrack = free_tcp_port(), free_udp_port(), free_udp_port()
     cmd = [
         sys.executable,
@@ -144,7 +154,13 @@ def subprocess_server(
     ]
     if "--record-dir" not in extra:
         cmd += ["--record-dir", ""]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.DEVNULL,
+        stderr=stderr,
+        env={**os.environ, **(env or {})},
+        preexec_fn=preexec_fn,
+    )
     try:
         _wait_healthy(proc, http, timeout_s)
         yield Remote(proc, http, osc, dtrack)

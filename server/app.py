@@ -40,6 +40,7 @@ from sparring.server.input.samples import CharacterCommand, MarkersSample, Order
 from sparring.server.input.vrpn import VrpnTrackerClient
 from sparring.server.motion.characters import Character
 from sparring.server.output.api import create_app
+from sparring.server.output.connections import ConnectionGuard, quiet_edges
 from sparring.server.output.stream import Broadcaster
 
 logger = logging.getLogger(__name__)
@@ -339,9 +340,10 @@ async def run(
         warnings.simplefilter("ignore", DeprecationWarning)
         import uvicorn
 
+    guard = ConnectionGuard.for_config(cfg)  # the fd budget, refused before anything starts
     server = Server(cfg, library, characters, planner)
     config = uvicorn.Config(
-        create_app(server),
+        create_app(server, guard),
         host=cfg.host,
         port=cfg.http_port,
         log_level="warning",
@@ -352,7 +354,9 @@ async def run(
         lifespan="on",
         access_log=False,
         timeout_graceful_shutdown=5,  # a client that stops reading cannot hold the shutdown
+        **guard.uvicorn_options(),  # connection cap, head and keep-alive timeouts
     )
+    quiet_edges(asyncio.get_running_loop())
     web = uvicorn.Server(config)
     serving = asyncio.create_task(web.serve())
     while not web.started:

@@ -79,6 +79,14 @@ class Config:
     token: str | None = None  # supervisor token; None: generated at start
     osc_order_sources: tuple[str, ...] = ("127.0.0.0/8", "::1/128")
     max_body_bytes: int = 16384
+    # Connections held at once on the HTTP port (viewers, supervisors, API calls); 0: the
+    # most this process's fd limit allows (server/output/connections.py); more is refused.
+    max_connections: int = 0
+    header_timeout_s: float = 10.0  # a connection sends a complete request head in this time
+    keep_alive_s: int = 5  # an idle connection between two requests is closed after this
+    # Host header names served besides the defaults (the bound address, localhost,
+    # 127.0.0.1, ::1, this machine's name); "*.lab.example" patterns; "*": any host.
+    allowed_hosts: tuple[str, ...] = ()
     ws_rate_hz: float = 50.0  # WebSocket messages a client may send a second (bursts of 2x)
     database: str | None = (
         None  # a search database file (sparring db build); None: the built-in library
@@ -97,6 +105,13 @@ class Config:
             port = getattr(self, name)
             if not 0 <= port <= 65535:
                 raise ConfigError(f"{name} must be a port number, got {port}")
+        if self.max_connections < 0:
+            raise ConfigError(f"max_connections must be >= 0, got {self.max_connections}")
+        if not (self.header_timeout_s > 0 and self.keep_alive_s >= 1):
+            raise ConfigError(
+                "header_timeout_s must be > 0 and keep_alive_s >= 1, got "
+                f"{self.header_timeout_s} and {self.keep_alive_s}"
+            )
         if self.planning not in ("process", "thread"):
             raise ConfigError(f"planning must be 'process' or 'thread', got {self.planning!r}")
         if not self.fighters:

@@ -30,8 +30,11 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from sparring import clients
 from sparring.server.output import sockets
+from sparring.server.output.connections import ConnectionGuard
+from sparring.server.output.hosts import WILDCARDS, AllowedHosts, allowed_hosts
 from sparring.server.output.limits import BodyLimit, StreamBuffers, TooLargeError
 from sparring.server.output.security import SameOrigin, bearer_ok, recorder
+from sparring.server.output.strictjson import StrictJsonRoute
 
 if TYPE_CHECKING:
     from sparring.server.app import Server
@@ -75,7 +78,9 @@ def _answer_json(answer: Any) -> JSONResponse:
     return JSONResponse(body, status_code=202 if answer.accepted else 409)
 
 
-def create_app(server: Server) -> FastAPI:
+def create_app(server: Server, connections: ConnectionGuard | None = None) -> FastAPI:
+    """The app; ``connections``: the guard whose limits and counts ``/api/health`` shows."""
+
     @contextlib.asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
         await server.start()
@@ -85,9 +90,14 @@ def create_app(server: Server) -> FastAPI:
             await server.stop()
 
     app = FastAPI(title="Sparring", version="0.1.0", lifespan=lifespan)
+    app.router.route_class = StrictJsonRoute  # NaN, Infinity, 1e400 in a body: 422
     record = recorder(server.rejects)
-    app.add_middleware(BodyLimit, max_bytes=server.cfg.max_body_bytes, on_reject=record)
-    app.add_middleware(SameOrigin, on_reject=record)  # refused before anything else
+    cfg = server.cfg
+    app.add_middleware(BodyLimit, max_bytes=cfg.max_body_bytes, on_reject=record)
+    app.add_middleware(SameOrigin, on_reject=record)
+    app.add_middleware(  # refused before anything else: DNS rebinding
+        AllowedHosts, hosts=allowed_hosts(cfg), on_reject=record, any_ip=cfg.host in WILDCARDS
+    )
     app.add_middleware(StreamBuffers)  # outermost: it needs uvicorn's own send
     _count_errors(app, record)
 
@@ -121,7 +131,7 @@ def create_app(server: Server) -> FastAPI:
     @app.get("/api/health")
     async def get_health(window_s: float = Query(default=60.0, gt=0.0, le=60.0)) -> dict[str, Any]:
         """Status, rejected input per source, and tick lateness over the last ``window_s``."""
-        return _health(server, window_s)
+        return {**_health(server, window_s), "connections": connections and connections.summary()}
 
     @app.get("/api/characters")
     async def get_characters() -> list[dict[str, Any]]:

@@ -54,7 +54,7 @@ def bearer_ok(expected: str, authorization: str | None) -> bool:
     return scheme.lower() == "bearer" and token_matches(expected, credential.strip())
 
 
-def _header(scope: Scope, name: bytes) -> str | None:
+def header(scope: Scope, name: bytes) -> str | None:
     for key, value in scope.get("headers", ()):
         if key == name:
             return str(value.decode("latin-1"))
@@ -63,7 +63,7 @@ def _header(scope: Scope, name: bytes) -> str | None:
 
 def own_origin(scope: Scope) -> str | None:
     """``scheme://host[:port]`` of this server as the client addressed it."""
-    host = _header(scope, b"host")
+    host = header(scope, b"host")
     if host is None:
         return None
     secure = scope.get("scheme") in ("https", "wss")
@@ -72,7 +72,7 @@ def own_origin(scope: Scope) -> str | None:
 
 def cross_origin(scope: Scope) -> str | None:
     """The foreign ``Origin`` of a request, or None when same-origin or without one."""
-    origin = _header(scope, b"origin")
+    origin = header(scope, b"origin")
     if origin is None:
         return None
     return None if origin.lower() == own_origin(scope) else origin
@@ -94,8 +94,8 @@ class SameOrigin:
             await self._refuse(scope, send, foreign)
             return
         preflight = scope["type"] == "http" and scope["method"] == "OPTIONS"
-        if preflight and _header(scope, b"origin") is not None:
-            await _preflight_ok(send, _header(scope, b"origin") or "")
+        if preflight and header(scope, b"origin") is not None:
+            await _preflight_ok(send, header(scope, b"origin") or "")
             return
         await self.app(scope, receive, send)
 

@@ -6,9 +6,11 @@ viewer that keeps sending faster than ``ws_rate_hz`` is closed (1008). A viewer 
 socket takes nothing for ``limits.STALLED_AFTER_S`` is dropped and its connection
 aborted (``limits.StreamBuffers``).
 
-Supervisors: events as they happen, the state ten times a second, and one reply per
-message received: ``auth``, ``answer`` (accepted, or refused with a reason) or
-``error``. Orders and character changes are executed only once authenticated.
+Supervisors: one reply per message received: ``auth``, ``answer`` (accepted, or
+refused with a reason) or ``error``; once authenticated (and only then), also events as
+they happen and the state ten times a second. Orders and character changes are executed
+only once authenticated. JSON with non-finite numbers (``NaN``, ``1e400``) is an error
+naming where it was.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 from fastapi import WebSocket, WebSocketDisconnect
 
 from sparring.server.behaviour.world import ORDERS
+from sparring.server.output import strictjson
 from sparring.server.output.limits import STALLED_AFTER_S, StalledError, TokenBucket
 from sparring.server.output.security import bearer_ok, token_matches
 from sparring.server.output.stream import ClientSlot, TooSlowError
@@ -145,7 +148,9 @@ class Supervisor:
         if not self.bucket.allow():
             return self._reject("rate-limited", f"more than {self.bucket.rate_hz:g} messages/s")
         try:
-            msg = json.loads(text)
+            msg = strictjson.loads(text)
+        except strictjson.ParseError as exc:
+            return self._reject("non-finite-number", str(exc))
         except (ValueError, RecursionError):
             return self._reject("bad-json", "expected a JSON object with a type")
         if not isinstance(msg, dict) or not isinstance(msg.get("type"), str):
@@ -192,19 +197,41 @@ class Supervisor:
 async def serve_supervisor(server: Server, ws: WebSocket) -> None:
     await ws.accept()
     session = Supervisor(server, ws.headers.get("authorization"))
-    slot = server.supervisors.add(f"supervisor {ws.client}")
-    pusher = asyncio.create_task(_push_supervisor(server, ws, slot))
+    feed = _Feed(server, ws)
     try:
+        feed.follow(session.authed)
         while True:
             message = await ws.receive()
             if message["type"] == "websocket.disconnect":
                 break
             await ws.send_text(json.dumps(await session.reply(message)))
+            feed.follow(session.authed)
     except (WebSocketDisconnect, TooSlowError, RuntimeError, OSError) as exc:
-        logger.info("supervisor %s left: %s", slot.name, exc)
+        logger.info("supervisor %s left: %s", ws.client, exc)
     finally:
-        pusher.cancel()
-        server.supervisors.remove(slot)
+        feed.follow(False)
+
+
+class _Feed:
+    """What a supervisor is sent unasked, events and state, only while it is authenticated:
+    without the token a connection gets one reply per message and nothing else."""
+
+    def __init__(self, server: Server, ws: WebSocket) -> None:
+        self.server, self.ws = server, ws
+        self.slot: ClientSlot | None = None
+        self.task: asyncio.Task[None] | None = None
+
+    def follow(self, authed: bool) -> None:
+        """Start pushing once authenticated; stop if the token is taken back."""
+        if authed and self.task is None:
+            self.slot = self.server.supervisors.add(f"supervisor {self.ws.client}")
+            self.task = asyncio.create_task(_push_supervisor(self.server, self.ws, self.slot))
+        elif not authed and self.task is not None:
+            self.task.cancel()
+            self.task = None
+            if self.slot is not None:
+                self.server.supervisors.remove(self.slot)
+                self.slot = None
 
 
 async def _push_supervisor(server: Server, ws: WebSocket, slot: ClientSlot) -> None:

@@ -90,7 +90,8 @@ def test_cross_origin_websockets_are_refused(live: Live, path: str) -> None:
     with pytest.raises(InvalidStatus) as info:
         connect(url, origin=EVIL)  # type: ignore[arg-type]
     assert info.value.response.status_code == 403
-    with connect(url, origin=_base(live)) as ws:  # type: ignore[arg-type]
+    # Same origin: the viewer gets its hello; the supervisor its state, given the token.
+    with connect(url, origin=_base(live), additional_headers=AUTH) as ws:  # type: ignore[arg-type]
         assert json.loads(ws.recv(timeout=5))["type"] in ("hello", "state")
 
 

@@ -78,7 +78,7 @@ def test_a_declared_oversized_body_is_answered_413_before_it_is_sent(live: Live)
     before = _http_rejects(live).get("body-too-large", 0)
     with socket.create_connection(("127.0.0.1", live.http_port), timeout=5) as s:
         s.sendall(
-            f"POST /api/orders HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer test-token\r\n"
+            f"POST /api/orders HTTP/1.1\r\nHost: [::1]\r\nAuthorization: Bearer test-token\r\n"
             f"Content-Type: application/json\r\nContent-Length: {10**9}\r\n\r\n".encode()
         )
         response = read_response(s)  # not one byte of the body was sent
@@ -91,7 +91,7 @@ def test_a_chunked_body_over_the_limit_is_cut_off_with_413(live: Live) -> None:
     chunk = b"1000\r\n" + b" " * 0x1000 + b"\r\n"
     with socket.create_connection(("127.0.0.1", live.http_port), timeout=5) as s:
         s.sendall(
-            b"POST /api/character HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer test-token\r\n"
+            b"POST /api/character HTTP/1.1\r\nHost: [::1]\r\nAuthorization: Bearer test-token\r\n"
             b"Content-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n" + chunk * 3
         )
         response = read_response(s)
