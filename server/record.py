@@ -1,20 +1,24 @@
 """Session recording: an append-only JSON-lines log of everything the world was given.
 
 One line per record, in the order the world saw them: the header (format, version,
-the configuration), then head samples, marker clouds, orders and character changes
-(with the server time they were applied at), every tick's time, the ticks at which
-strikes started, and the events the world emitted. That is enough to recompute every
-output frame: ``sparring replay-session LOG`` feeds the same inputs to a fresh world
-at the same times and checks that the same strikes come out.
+the configuration without the supervisor token), then head samples, marker clouds,
+orders and character changes (with the server time they were applied at), every tick's
+time, the ticks at which strikes started, and the events the world emitted. That is
+enough to recompute every output frame: ``sparring replay-session LOG`` feeds the same
+inputs to a fresh world at the same times and checks that the same strikes come out.
 
 Lines are written as they happen and flushed at least every ``FLUSH_S`` seconds, so
-a ``kill -9`` loses at most the last second. JSON floats round-trip exactly.
+a ``kill -9`` loses at most the last second. JSON floats round-trip exactly. Logs are
+this user's alone: files 0600 in a 0700 folder.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import logging
+import os
+import stat
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -27,6 +31,7 @@ from sparring.server.input.samples import MarkersSample, PoseSample
 FORMAT = "sparring-session"
 VERSION = 1
 FLUSH_S = 0.5
+logger = logging.getLogger(__name__)
 
 
 class ParseError(ValueError):
@@ -37,9 +42,8 @@ class SessionLog:
     """Writes one session's log; every method appends one line."""
 
     def __init__(self, path: Path, cfg: Config) -> None:
-        path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
-        self._fh: IO[str] = path.open("a", encoding="utf-8")
+        self._fh: IO[str] = open_private(path)
         self._flushed = time.monotonic()
         self._write(
             {
@@ -47,7 +51,7 @@ class SessionLog:
                 "format": FORMAT,
                 "version": VERSION,
                 "wall_time": time.time(),
-                "config": dataclasses.asdict(cfg),
+                "config": header_config(cfg),
             }
         )
 
@@ -112,6 +116,33 @@ class SessionLog:
     def close(self) -> None:
         self._fh.flush()
         self._fh.close()
+
+
+def header_config(cfg: Config) -> dict[str, Any]:
+    """The configuration as logged: everything a replay needs, never the supervisor token."""
+    values = dataclasses.asdict(cfg)
+    del values["token"]
+    return values
+
+
+def open_private(path: Path) -> IO[str]:
+    """``path`` for appending, readable by this user only (0600), in a 0700 folder.
+
+    A folder of ours that others can read (made by an older version) is closed to them;
+    a shared one (someone else's, or sticky like /tmp) is left alone, with a warning:
+    the file itself is 0600 either way.
+    """
+    folder = path.parent
+    folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    st = folder.stat()
+    if st.st_mode & 0o077:
+        if st.st_uid == os.getuid() and not st.st_mode & stat.S_ISVTX:
+            folder.chmod(0o700)
+        else:
+            logger.warning("session logs in %s, which others can list", folder)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600)
+    os.fchmod(fd, 0o600)  # an existing file keeps its mode otherwise
+    return os.fdopen(fd, "a", encoding="utf-8")
 
 
 def new_path(folder: str | Path) -> Path:
