@@ -1,10 +1,12 @@
 // The supervisor's WebSocket (/ws/supervisor): authenticates with the token, sends orders and
 // character changes, hands on answers, events and the 10 Hz state, and reconnects with
-// back-off. A server that stops sending state for a second counts as lost, even if the
-// socket looks open (a hung server or a dead network does not always close it).
+// back-off. The server sends nothing unasked before the token is accepted. Once it is, a
+// server that stops sending state for a second counts as lost, even if the socket looks
+// open (a hung server or a dead network does not always close it).
 import { INITIAL_BACKOFF_S, MAX_BACKOFF_S, streamUrl } from './stream.js';
 
 export const STALE_AFTER_S = 1.0;
+const NO_TOKEN = 'no valid token: enter the supervisor token below (orders are refused)';
 
 export class SupervisorLink {
   /** handlers: onMessage(msg), onStatus({state: 'connecting'|'connected'|'lost', detail, authed}). */
@@ -33,6 +35,7 @@ export class SupervisorLink {
     ws.onopen = () => {
       this.lastHeard_ms = performance.now();
       if (this.token) ws.send(JSON.stringify({ type: 'auth', token: this.token }));
+      else this.status('connected', NO_TOKEN);
     };
     ws.onmessage = (e) => this.receive(e.data);
     ws.onclose = () => this.closed(ws);
@@ -49,7 +52,9 @@ export class SupervisorLink {
   }
 
   checkStale() {
-    if (this.state === 'connected' && performance.now() - this.lastHeard_ms > STALE_AFTER_S * 1000) {
+    // Without the token the server is silent by design: only a supervised link can go stale.
+    const silent_ms = performance.now() - this.lastHeard_ms;
+    if (this.state === 'connected' && this.authed && silent_ms > STALE_AFTER_S * 1000) {
       this.status('lost', 'the server stopped answering');
       this.ws?.close(); // onclose reconnects
     }
@@ -62,7 +67,7 @@ export class SupervisorLink {
     if (msg.type === 'auth') this.authed = msg.ok;
     if (msg.type === 'auth' || (msg.type === 'state' && this.state !== 'connected')) {
       this.backoff_s = INITIAL_BACKOFF_S;
-      this.status('connected', this.authed ? 'supervising' : 'watching (no valid token: orders are refused)');
+      this.status('connected', this.authed ? 'supervising' : NO_TOKEN);
     }
     this.handlers.onMessage?.(msg);
   }

@@ -174,9 +174,21 @@ function wire(panel) {
   };
 }
 
+// The token from ?token= (the URL the server prints), kept for this tab only, and taken out
+// of the address bar at once: the address is shown, saved in history and sent on by copy
+// and paste; sessionStorage keeps it for a reload of this tab and nothing else.
+function takeToken() {
+  const url = new URL(location.href);
+  const given = url.searchParams.get('token');
+  if (given === null) return sessionStorage.getItem('sparring-token') ?? '';
+  sessionStorage.setItem('sparring-token', given);
+  url.searchParams.delete('token');
+  history.replaceState(history.state, '', url);
+  return given;
+}
+
 function main() {
-  const token = new URLSearchParams(location.search).get('token') ?? sessionStorage.getItem('sparring-token') ?? '';
-  if (token) sessionStorage.setItem('sparring-token', token);
+  const token = takeToken();
   $('token').value = token;
   const panel = new Panel(token);
   wire(panel);
