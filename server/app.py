@@ -40,7 +40,11 @@ from sparring.server.input.samples import CharacterCommand, MarkersSample, Order
 from sparring.server.input.vrpn import VrpnTrackerClient
 from sparring.server.motion.characters import Character
 from sparring.server.output.api import create_app
-from sparring.server.output.connections import ConnectionGuard, quiet_edges
+from sparring.server.output.connections import (
+    ConnectionGuard,
+    quiet_edges,
+    widen_listen_queues,
+)
 from sparring.server.output.stream import Broadcaster
 
 logger = logging.getLogger(__name__)
@@ -364,6 +368,7 @@ async def run(
             await serving  # startup failed: raise its error
             raise OSError(f"could not serve on {cfg.host}:{cfg.http_port}")
         await asyncio.sleep(0.01)
+    widen_listen_queues(web.servers)
     port = web.servers[0].sockets[0].getsockname()[1]
     if on_ready is not None:
         on_ready(Running(server, port, lambda: setattr(web, "should_exit", True)))

@@ -15,7 +15,8 @@ never sent a byte (issue 14). So:
   idle for ``keep_alive_s`` (uvicorn's keep-alive timeout).
 - uvicorn is configured, not replaced: its h11 protocol is subclassed to add the cap and
   the head timer, and its accept backlog is kept small, because asyncio accepts up to
-  ``backlog`` sockets per loop turn before any of them can be refused.
+  ``backlog`` sockets per loop turn before any of them can be refused (the kernel's
+  listen queue, which costs no descriptors, is lengthened once serving).
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ import errno
 import logging
 import os
 import resource
+import socket
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -37,7 +40,8 @@ from sparring.server.ratelog import RateLimiter, limit_loggers
 
 logger = logging.getLogger(__name__)
 
-BACKLOG = 32  # sockets asyncio accepts per loop turn (and the kernel's listen queue)
+BACKLOG = 32  # sockets asyncio accepts per loop turn
+LISTEN_QUEUE = 1024  # connections the kernel holds for us until accepted: no fds of ours
 # Accepted sockets are refused two or three loop turns after accept, so up to about four
 # backlogs are open above the cap; the rest is for static files, logs and pipes.
 RESERVE_FDS = 4 * BACKLOG + 32
@@ -231,6 +235,20 @@ class GuardedH11Protocol(H11Protocol):
         if self.conn.their_state is h11.IDLE:
             self.guard.stats.header_timeouts += 1
             self.transport.close()
+
+
+def widen_listen_queues(servers: Iterable[asyncio.AbstractServer]) -> None:
+    """Give listening sockets a long kernel queue, once asyncio has started serving them.
+
+    asyncio uses one number both for the kernel's listen queue and for the sockets it
+    accepts per loop turn. The second must stay small (``BACKLOG``: accepted sockets
+    hold descriptors until refused); with the first as small, a burst of connections
+    overflows the queue and each client waits a SYN retry (1 s, then 3 s) to get in.
+    """
+    for server in servers:
+        for sock in getattr(server, "sockets", ()):
+            with socket.socket(fileno=os.dup(sock.fileno())) as same:
+                same.listen(LISTEN_QUEUE)
 
 
 def quiet_edges(loop: asyncio.AbstractEventLoop, limiter: RateLimiter | None = None) -> None:
