@@ -34,7 +34,7 @@ import numpy as np
 import websockets
 from pythonosc.osc_message_builder import OscMessageBuilder
 
-from sparring.bench import stats
+from sparring.bench import soak_ticks, stats
 
 if TYPE_CHECKING:
     from sparring.bench.live import Remote
@@ -59,6 +59,7 @@ class Load:
     rate_hz: float = 60.0
     idle_s: float = 5.0
     warmup_s: float = 3.0
+    gc: str = "idle"  # the server's --gc (server/collector.py)
 
 
 # -- the flood (its own process, `python -m sparring.bench.soak flood PORT PPS SECONDS`) ----------
@@ -137,15 +138,24 @@ def rss_mib(pid: int) -> float:
 @dataclass
 class Tally:
     frames: list[int] = field(default_factory=list)  # per viewer
+    frame_ids: list[tuple[int, int] | None] = field(default_factory=list)  # first, last
     closed_by_server: int = 0
     answers: list[dict[str, Any]] = field(default_factory=list)
     rss: list[tuple[float, float]] = field(default_factory=list)
     health: list[dict[str, Any]] = field(default_factory=list)
 
+    def count_frame(self, index: int, data: bytes) -> None:
+        """One frame received by viewer ``index``; its id (header bytes 8-11) is kept."""
+        self.frames[index] += 1
+        frame_id = int.from_bytes(data[8:12], "little")
+        ids = self.frame_ids[index]
+        self.frame_ids[index] = (frame_id, frame_id) if ids is None else (ids[0], frame_id)
+
 
 async def _viewer(port: int, slow_hz: float | None, stop: asyncio.Event, tally: Tally) -> None:
     index = len(tally.frames)
     tally.frames.append(0)
+    tally.frame_ids.append(None)
     url = f"ws://127.0.0.1:{port}/ws/stream"
     sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     if slow_hz:  # a small window, so the server's sends block instead of filling kernel buffers
@@ -154,17 +164,19 @@ async def _viewer(port: int, slow_hz: float | None, stop: asyncio.Event, tally: 
     sock.setblocking(False)
     queue = 1 if slow_hz else 64
     async with websockets.connect(url, sock=sock, compression=None, max_queue=queue) as ws:
-        while not stop.is_set():
-            try:
-                data = await asyncio.wait_for(ws.recv(), timeout=0.2)
-            except TimeoutError:
-                continue
-            except websockets.ConnectionClosed:
-                tally.closed_by_server += 1
-                return
-            tally.frames[index] += isinstance(data, bytes)
-            if slow_hz:
-                await asyncio.sleep(1.0 / slow_hz)
+        try:
+            # No timeout per message (a task each in Python 3.11): frames come 60 times a
+            # second, so the stop is seen at the next one; a closed stream ends the loop.
+            async for data in ws:
+                if isinstance(data, bytes):
+                    tally.count_frame(index, data)
+                if stop.is_set():
+                    return
+                if slow_hz:
+                    await asyncio.sleep(1.0 / slow_hz)
+        except websockets.ConnectionClosedError:
+            pass
+        tally.closed_by_server += not stop.is_set()
 
 
 async def _orders(live: Remote, load: Load, stop: asyncio.Event, tally: Tally) -> None:
@@ -266,7 +278,8 @@ def measure(load: Load) -> dict[str, Any]:
         subprocess_server,  # here: the flood's process need not import it
     )
 
-    with subprocess_server("--no-replay", "--rate-hz", str(load.rate_hz), token=TOKEN) as live:
+    flags = ("--no-replay", "--rate-hz", str(load.rate_hz), "--gc", load.gc)
+    with subprocess_server(*flags, token=TOKEN) as live:
         base_url = f"http://127.0.0.1:{live.http_port}"
         with httpx.Client(base_url=base_url, timeout=10) as http:
             time.sleep(load.idle_s)
@@ -331,17 +344,19 @@ def _memory_report(rss: list[tuple[float, float]], warmup_s: float) -> dict[str,
 
 
 def _tick_report(
-    idle: dict[str, Any], final: dict[str, Any], tally: Tally, base: np.ndarray
+    load: Load, idle: dict[str, Any], final: dict[str, Any], tally: Tally, base: np.ndarray
 ) -> dict[str, Any]:
     p50, p99 = final["tick_late_p50_ms"], final["tick_late_p99_ms"]
     idle_p99 = idle["tick_late_p99_ms"]
+    target_p99 = soak_ticks.targets(load.viewers)["p99"] or TICK_P99_TARGET_MS
     return {
         "source": "the server's own tick deadlines (GET /api/health) over the loaded window",
         "p50_ms": p50,
         "p99_ms": p99,
         "max_ms": final.get("tick_late_max_ms"),
-        "target_p99_ms": TICK_P99_TARGET_MS,
-        "meets_target": p99 <= TICK_P99_TARGET_MS,
+        "target_p99_ms": target_p99,
+        "meets_target": p99 <= target_p99,
+        **soak_ticks.lateness_checks(load.viewers, final, base),
         "idle_p50_ms": idle["tick_late_p50_ms"],
         "idle_p99_ms": idle_p99,
         "ratio_p99_to_idle": p99 / idle_p99 if idle_p99 else None,
@@ -397,7 +412,9 @@ def report(load: Load, got: dict[str, Any], base: np.ndarray) -> dict[str, Any]:
         "load": load.__dict__,
         "baseline": stats.summary(base, "us"),
         "server_alive": got["alive"],
-        "tick_lateness": _tick_report(got["idle"], got["final"], tally, base),
+        "tick_lateness": _tick_report(load, got["idle"], got["final"], tally, base),
+        "gc": soak_ticks.gc_report(got["idle"], got["final"]),
+        "frames": soak_ticks.frames_report(load, tally),
         "memory": _memory_report(tally.rss, load.warmup_s),
         "stream": _stream_report(load, tally, got["final"]),
         "flood": _flood_report(load, got),
@@ -418,6 +435,7 @@ def table(r: dict[str, Any]) -> str:
         [
             f"tick lateness  p50 {t['p50_ms']:.3f} ms  p99 {t['p99_ms']:.3f} ms "
             f"(target {t['target_p99_ms']} ms; idle p99 {t['idle_p99_ms']:.3f} ms)",
+            *soak_ticks.table_lines(r),
             f"server RSS     {m['rss_after_warmup_mib']:.1f} -> max {m['rss_max_mib']:.1f} MiB "
             f"(growth {m['growth_mib']:.1f}, bound {m['bound_growth_mib']:.0f} MiB)",
             f"viewers        fast p50 {s['fast_viewer_frames_hz_p50']:.1f} Hz, slow "

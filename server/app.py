@@ -31,6 +31,7 @@ from sparring.server.behaviour.clips import ClipLibrary
 from sparring.server.behaviour.planning import PlanningWorker
 from sparring.server.behaviour.strike import Planner, PlanRequest, StrikePlan
 from sparring.server.behaviour.world import Answer, World
+from sparring.server.collector import GcWatch, IdleCollector
 from sparring.server.config import Config
 from sparring.server.input import calibration
 from sparring.server.input.dtrack_server import DTrackInput
@@ -78,6 +79,8 @@ class Server:
         self._markers: deque[MarkersSample] = deque(maxlen=64)
         self._requests: deque[_Request] = deque(maxlen=1024)
         self.lateness_s: deque[float] = deque(maxlen=3600)
+        self.gc_watch = GcWatch(self.now_s)
+        self.collector = IdleCollector(cfg.gc, self.gc_watch)
         self.ticks = 0
         self._contact_ticks: set[float] = set()
         self._tasks: list[asyncio.Task[Any]] = []
@@ -201,13 +204,17 @@ class Server:
         while True:
             now = self.now_s()
             self.lateness_s.append(max(0.0, now - deadline))
+            self.gc_watch.where = "tick"
             try:
                 self.step(now)
             except Exception:
                 logger.exception("tick failed; the loop goes on")
+            self.gc_watch.where = "loop"
             deadline += period
             if self.now_s() > deadline + period:
                 deadline = self.now_s()  # fell behind by more than a tick: do not try to catch up
+            self.gc_watch.next_deadline_s = deadline
+            self.collector.collect(deadline - self.now_s())
             await asyncio.sleep(max(0.0, deadline - self.now_s()))
 
     # -- messages ----------------------------------------------------------------
@@ -234,6 +241,8 @@ class Server:
                 self.planning.submit(PlanRequest("warm_up", fighter.character, pose_root=pose))
             )
         await self._start_edges()
+        self.collector.start()  # after start-up allocated what it keeps
+        self.gc_watch.install()
         self._tasks.append(asyncio.create_task(self._tick_loop(), name="tick"))
         if self.cfg.replay_enabled:
             self._tasks.append(asyncio.create_task(self._replay(), name="replay"))
@@ -308,6 +317,8 @@ class Server:
             with contextlib.suppress(asyncio.CancelledError):
                 await task
         self._tasks.clear()
+        self.collector.stop()
+        self.gc_watch.uninstall()
         for edge in self._edges:
             await edge.stop()
         self._edges.clear()

@@ -27,6 +27,9 @@ def _configure(p: argparse.ArgumentParser) -> None:
         "--vrpn", action="append", metavar="DEVICE@tcp://HOST:PORT", help="a VRPN tracker"
     )
     p.add_argument("--rate-hz", type=float, help="simulation and stream rate (default 60)")
+    p.add_argument(
+        "--gc", choices=config.GC_MODES, help="garbage collection (default idle; server/collector)"
+    )
     p.add_argument("--token", help="supervisor token (default: $SPARRING_TOKEN or generated)")
     p.add_argument(
         "--replay",
@@ -53,6 +56,7 @@ def load_config(args: argparse.Namespace) -> config.Config:
         "osc_port": args.osc_port,
         "dtrack_port": args.dtrack_port,
         "rate_hz": args.rate_hz,
+        "gc": args.gc,
         "token": args.token,
         "replay": args.replay,
         "vrpn": tuple(args.vrpn) if args.vrpn else None,
@@ -135,6 +139,7 @@ def _configure_soak(p: argparse.ArgumentParser) -> None:
     p.add_argument("--slow", type=int, default=3, help="of which slow readers (default 3)")
     p.add_argument("--flood-pps", type=float, default=5000.0, help="OSC datagrams/s (5000)")
     p.add_argument("--order-period-s", type=float, default=0.2, help="0: no orders (0.2)")
+    p.add_argument("--gc", choices=config.GC_MODES, default="idle", help="the server's --gc")
 
 
 def _run_soak(args: argparse.Namespace) -> int:
@@ -146,6 +151,7 @@ def _run_soak(args: argparse.Namespace) -> int:
         slow=args.slow,
         flood_pps=args.flood_pps,
         order_period_s=args.order_period_s,
+        gc=args.gc,
     )
     return soak.main(args.json, load)
 

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+GC_MODES = ("idle", "freeze", "python")  # see server/collector.py
+
 
 class ConfigError(ValueError):
     """A configuration value that cannot be used: names the key and the source."""
@@ -73,6 +75,7 @@ class Config:
     dtrack_port: int = 5000  # 0: DTrack off
     vrpn: tuple[str, ...] = ()  # "Head0@tcp://host:3883"
     rate_hz: float = 60.0
+    gc: str = "idle"  # "idle": start-up heap frozen, collections between ticks (server/collector)
     planning: str = "process"  # strike planning in a "process" of its own or a "thread"
     replay: bool | None = None  # simulated user; None: on only when no tracker is configured
     replay_rate_hz: float = 120.0
@@ -97,6 +100,8 @@ class Config:
             port = getattr(self, name)
             if not 0 <= port <= 65535:
                 raise ConfigError(f"{name} must be a port number, got {port}")
+        if self.gc not in GC_MODES:
+            raise ConfigError(f"gc must be one of {', '.join(GC_MODES)}, got {self.gc!r}")
         if self.planning not in ("process", "thread"):
             raise ConfigError(f"planning must be 'process' or 'thread', got {self.planning!r}")
         if not self.fighters:

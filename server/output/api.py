@@ -196,6 +196,7 @@ def _health(server: Server, window_s: float) -> dict[str, Any]:
         "stream_clients": len(slots),
         "supervisors": len(server.supervisors.clients),
         "stream_slots": sockets.slot_summary(slots),
+        "gc": server.gc_watch.snapshot(window_s),
         "rejected": server.rejects.snapshot(),
         "rejected_total": server.rejects.total(),
     }
