@@ -26,7 +26,7 @@ import numpy as np
 from sparring.clients.tracker_replay import sender, synthetic
 from sparring.protocol import frame as wire
 from sparring.protocol import messages
-from sparring.server import record
+from sparring.server import health, record
 from sparring.server.behaviour.clips import ClipLibrary
 from sparring.server.behaviour.planning import PlanningWorker
 from sparring.server.behaviour.strike import Planner, PlanRequest, StrikePlan
@@ -38,6 +38,7 @@ from sparring.server.input.dtrack_server import DTrackInput
 from sparring.server.input.osc_server import OscInput
 from sparring.server.input.rejects import RejectCounter
 from sparring.server.input.samples import CharacterCommand, MarkersSample, OrderCommand, PoseSample
+from sparring.server.input.sources import SourceStats
 from sparring.server.input.vrpn import VrpnTrackerClient
 from sparring.server.motion.characters import Character
 from sparring.server.output.api import create_app
@@ -90,6 +91,8 @@ class Server:
         )
         self.osc_port: int | None = None
         self.dtrack_port: int | None = None
+        self.sources: list[SourceStats] = []  # each edge's own, in /api/health
+        self._head_sample_s: float | None = None
 
     def now_s(self) -> float:
         """Server time: monotonic seconds since start."""
@@ -100,6 +103,12 @@ class Server:
     def on_sample(self, sample: PoseSample) -> None:
         if sample.body == self.cfg.tracking.head_body:
             self._samples.append(sample)
+            self._head_sample_s = sample.t_s
+
+    def inputs(self) -> health.Inputs:
+        """The inputs as health sees them now."""
+        replay = self.cfg.replay_enabled
+        return health.Inputs(self.cfg, self.sources, self._head_sample_s, replay, self.now_s())
 
     def on_markers(self, sample: MarkersSample) -> None:
         self._markers.append(sample)
@@ -265,6 +274,7 @@ class Server:
             )
             self.osc_port = (await osc.start())[1]
             self._edges.append(osc)
+            self.sources.append(osc.stats)
         if cfg.dtrack_port:
             dt = DTrackInput(
                 self.on_sample,
@@ -278,6 +288,7 @@ class Server:
             )
             self.dtrack_port = (await dt.start())[1]
             self._edges.append(dt)
+            self.sources.append(dt.stats)
         for url in cfg.vrpn:
             vrpn = VrpnTrackerClient(
                 url,
@@ -289,10 +300,23 @@ class Server:
             )
             await vrpn.start()
             self._edges.append(vrpn)
+            self.sources.append(vrpn.stats)
 
     async def _replay(self) -> None:
-        """The simulated user: real OSC datagrams to our own port, or straight in if OSC is off."""
-        pose_at: Callable[[float], Any] = synthetic.head_pose
+        """The simulated user (a source of its own): real OSC datagrams to our own port, or
+        straight in if OSC is off."""
+        stats = SourceStats("replay", "internal", connected=True)
+        self.sources.append(stats)
+        try:
+            await self._replay_track(stats)
+        finally:
+            stats.connected = False
+
+    async def _replay_track(self, stats: SourceStats) -> None:
+        def pose_at(t_s: float) -> Any:
+            stats.packet(self.now_s())
+            return synthetic.head_pose(t_s)
+
         if self.osc_port:
             encode = sender.osc_pose_datagram(self.cfg.tracking.head_body)
             await sender.send_track(

@@ -3,7 +3,8 @@
 One line per record, in the order the world saw them: the header (format, version,
 the configuration), then head samples, marker clouds, orders and character changes
 (with the server time they were applied at), every tick's time, the ticks at which
-strikes started, and the events the world emitted. That is enough to recompute every
+strikes started, and the events the world emitted (a refused order's event keeps its
+reason). That is enough to recompute every
 output frame: ``sparring replay-session LOG`` feeds the same inputs to a fresh world
 at the same times and checks that the same strikes come out.
 
@@ -105,6 +106,7 @@ class SessionLog:
                 "fighter": e.fighter_id,
                 "order": e.order,
                 "error_m": e.error_m,
+                "reason": e.reason,  # why an order was refused (by the world or its planning)
                 "extra": dict(e.extra),
             }
         )

@@ -30,6 +30,7 @@ from sparring.server.input.dtrack import (
 from sparring.server.input.rejects import RejectCounter
 from sparring.server.input.rotations import matrix_to_quat
 from sparring.server.input.samples import MarkersSample, PoseSample
+from sparring.server.input.sources import SourceStats
 
 log = logging.getLogger(__name__)
 
@@ -129,6 +130,7 @@ class DTrackInput:
         self._clock = clock
         self.source = source
         self.last_frame: int | None = None
+        self.stats = SourceStats(source, "udp")
         self._transport: asyncio.DatagramTransport | None = None
 
     async def start(self) -> tuple[str, int]:
@@ -138,6 +140,7 @@ class DTrackInput:
             lambda: _Protocol(self), local_addr=(self._host, self._port)
         )
         self._transport = transport
+        self.stats.connected = True
         host, port = transport.get_extra_info("sockname")[:2]
         log.info("DTrack input listening on udp %s:%d", host, port)
         return host, port
@@ -147,10 +150,12 @@ class DTrackInput:
         if self._transport is not None:
             self._transport.close()
             self._transport = None
+        self.stats.connected = False
 
     def handle_datagram(self, data: bytes) -> None:
         """Parse one datagram and enqueue its samples; bad input is counted, never raised."""
         t_s = self._clock()
+        self.stats.packet(t_s)
         try:
             frame = parse_datagram(data)
         except ParseError as exc:
@@ -166,6 +171,7 @@ class DTrackInput:
         )
         if result.unmapped:
             self._rejects.reject(self.source, "unmapped-body", result.unmapped)
+            self.stats.reject(result.unmapped)
         if result.out_of_range:
             self._reject("out-of-range", f"{result.out_of_range} bodies in frame {frame.frame}")
         self.last_frame = frame.frame
@@ -176,6 +182,7 @@ class DTrackInput:
 
     def _reject(self, reason: str, detail: object) -> None:
         self._rejects.reject(self.source, reason)
+        self.stats.reject()
         log.debug("DTrack reject (%s): %s", reason, detail)
 
     def _emit(self, callback: Callable[[Any], object], value: object) -> None:

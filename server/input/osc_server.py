@@ -35,6 +35,7 @@ from sparring.server.input.calibration import DTRACK_ROOM, IDENTITY, Calibration
 from sparring.server.input.osc_parse import ParseError, QuatOrder
 from sparring.server.input.rejects import RejectCounter
 from sparring.server.input.samples import Command, PoseSample
+from sparring.server.input.sources import SourceStats
 
 log = logging.getLogger(__name__)
 
@@ -129,6 +130,7 @@ class _Protocol(AsyncIOOSCUDPServer._OSCProtocolFactory):
     def datagram_received(self, data: bytes, client_address: tuple[Any, ...]) -> None:
         edge = self._edge
         edge.arrival_s = edge.clock()
+        edge.stats.packet(edge.arrival_s)
         reason = precheck(data)
         if reason is not None:
             edge.reject(reason, "datagram refused")
@@ -207,6 +209,7 @@ class OscInput:
         self.clock = clock
         self.source = source
         self.arrival_s = 0.0
+        self.stats = SourceStats(source, "udp")
         self._transport: asyncio.BaseTransport | None = None
         self.dispatcher = self._make_dispatcher()
 
@@ -223,6 +226,7 @@ class OscInput:
         """Bind and serve; returns the bound (host, port) (useful with port 0)."""
         transport, _ = await _Server((self._host, self._port), self).create_serve_endpoint()
         self._transport = transport
+        self.stats.connected = True
         host, port = transport.get_extra_info("sockname")[:2]
         log.info("OSC input listening on udp %s:%d", host, port)
         return host, port
@@ -232,10 +236,12 @@ class OscInput:
         if self._transport is not None:
             self._transport.close()
             self._transport = None
+        self.stats.connected = False
 
     def reject(self, reason: str, detail: object) -> None:
         """Count one rejected input and log it at DEBUG."""
         self._rejects.reject(self.source, reason)
+        self.stats.reject()
         log.debug("OSC reject (%s): %s", reason, detail)
 
     def _emit(self, callback: Callable[[Any], object], value: object) -> None:

@@ -29,6 +29,7 @@ from sparring.server.input.calibration import IDENTITY, Calibration
 from sparring.server.input.checks import position_problem, unit_quaternion
 from sparring.server.input.rejects import RejectCounter
 from sparring.server.input.samples import PoseSample
+from sparring.server.input.sources import SourceStats
 
 log = logging.getLogger(__name__)
 
@@ -102,6 +103,8 @@ class VrpnTrackerClient:
         self.connected = asyncio.Event()
         self.sessions = 0  # handshakes completed
         self.connect_failures = 0
+        a = self.address
+        self.stats = SourceStats(f"vrpn {a.device}@{a.host}:{a.port}", "tcp")
 
     async def start(self) -> None:
         """Start connecting (returns at once; the task reconnects until stop())."""
@@ -116,6 +119,7 @@ class VrpnTrackerClient:
             with contextlib.suppress(asyncio.CancelledError):
                 await task
         self.connected.clear()
+        self.stats.connected = False
 
     async def _run(self) -> None:
         initial, maximum = self._backoff
@@ -143,6 +147,7 @@ class VrpnTrackerClient:
             handshook = True
             self.sessions += 1
             self.connected.set()
+            self.stats.connected = True
             log.info("VRPN connected to %s@%s:%d", self.address.device, host, port)
             await self._read_messages(reader)
         except _SessionEndError as closed:
@@ -151,6 +156,7 @@ class VrpnTrackerClient:
             log.info("VRPN connection to %s:%d closed: %s", host, port, closed)
         finally:
             self.connected.clear()
+            self.stats.connected = False
             writer.close()
             with contextlib.suppress(Exception):
                 await writer.wait_closed()
@@ -198,6 +204,7 @@ class VrpnTrackerClient:
             except wire.ParseError as exc:
                 raise _SessionEndError(exc.reason, exc) from None
             body = await self._read(reader, header.body_len, body_timeout)
+            self.stats.packet(self._clock())
             self._dispatch(header, body[: header.payload_len], senders, types)
 
     def _dispatch(
@@ -244,4 +251,5 @@ class VrpnTrackerClient:
 
     def _reject(self, reason: str, detail: object) -> None:
         self._rejects.reject(self.source, reason)
+        self.stats.reject()
         log.debug("VRPN reject (%s): %s", reason, detail)

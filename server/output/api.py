@@ -29,6 +29,7 @@ from pydantic import BaseModel, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from sparring import clients
+from sparring.server import health
 from sparring.server.output import sockets
 from sparring.server.output.limits import BodyLimit, StreamBuffers, TooLargeError
 from sparring.server.output.security import SameOrigin, bearer_ok, recorder
@@ -120,7 +121,8 @@ def create_app(server: Server) -> FastAPI:
 
     @app.get("/api/health")
     async def get_health(window_s: float = Query(default=60.0, gt=0.0, le=60.0)) -> dict[str, Any]:
-        """Status, rejected input per source, and tick lateness over the last ``window_s``."""
+        """Status (ok, or degraded with the reasons), each input source, rejected input per
+        source, tick lateness and garbage collections over the last ``window_s``."""
         return _health(server, window_s)
 
     @app.get("/api/characters")
@@ -186,7 +188,7 @@ def _health(server: Server, window_s: float) -> dict[str, Any]:
     late = np.array(server.lateness_s)[-n:] * 1e3
     slots = list(server.stream.clients)
     return {
-        "status": "ok",
+        **health.summary(server.inputs()),  # status, degraded, head_sample_age_s, inputs
         "planner_ready": server.planner_ready,
         "ticks": server.ticks,
         "rate_hz": server.cfg.rate_hz,
