@@ -165,12 +165,14 @@ def open_page(browser: Browser, server: Running) -> Iterator[Callable[..., Page]
 
 
 def wait_drawn(page: Page, frames: int = 10, timeout_s: float = 20) -> None:
-    """Wait until the viewer has drawn `frames` frames with a fighter in them."""
+    """Wait until the viewer has drawn `frames` more frames (counted from this call), the last
+    with a fighter in it."""
+    page.wait_for_function("() => window.sparring !== undefined", timeout=timeout_s * 1000)
+    start = page.evaluate("window.sparring.rendered.count")
     page.wait_for_function(
-        f"""() => window.sparring && window.sparring.rendered.frame_id !== null
+        f"""() => window.sparring.rendered.frame_id !== null
                && window.sparring.fighters.length > 0
-               && (window.sparring._seen ??= window.sparring.rendered.count) + {frames}
-                  <= window.sparring.rendered.count""",
+               && window.sparring.rendered.count >= {start + frames}""",
         timeout=timeout_s * 1000,
     )
 
@@ -181,7 +183,12 @@ def hold(page: Page) -> None:
 
 
 def screenshot(page: Page, name: str) -> np.ndarray:
-    """Save test-output/web/NAME.png; its pixels (H, W, 3) uint8, decoded by the browser."""
+    """Save test-output/web/NAME.png; its pixels (H, W, 3) uint8, decoded by the browser.
+
+    A software renderer may present a frame after the draw that made it: two animation
+    frames go by first, so a held frame is the one on the page.
+    """
+    page.evaluate("new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)))")
     png = page.screenshot(path=str(OUT / f"{name}.png"))
     raw = page.evaluate(
         """async (b64) => {

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 from playwright.sync_api import Page
 
+from sparring.server.behaviour.fighter import CHARACTER_FADE_S
 from tests.web.conftest import Running, body_mask, hold, screenshot, wait_drawn, wait_until
 
 HEIGHTS_M = {"kid": 1.451, "giant": 2.012}  # server/data/characters/*.json
@@ -94,11 +95,21 @@ def _height_px(viewer: Page) -> int:
 
 
 def _switch(panel: Page, viewer: Page, name: str) -> float:
+    """Switch to ``name``; hold the viewer on a frame of the new body drawn after the pose's
+    cross-fade from the old one (server time, from the change's event), not after a delay:
+    a software renderer draws a few frames a second."""
+    before_s = viewer.evaluate("window.sparring.rendered.server_time_s")  # drawn: behind the server
     panel.select_option("#character-pick", name)
     panel.click("#character-apply")
-    viewer.wait_for_function(f"window.sparring.fighters[0]?.character === '{name}'", timeout=10_000)
-    wait_drawn(viewer, 20)
+    changed = f"""window.sparring.events.findLast((e) => e.kind === 'character_changed'
+        && e.character === '{name}' && e.t_s > {before_s})"""
+    viewer.wait_for_function(changed, timeout=10_000)
+    settled_s = viewer.evaluate(f"({changed}).t_s") + CHARACTER_FADE_S
+    drawn_after = f"""() => window.sparring.fighters[0]?.character === '{name}'
+        && window.sparring.rendered.server_time_s > {settled_s}"""
+    viewer.wait_for_function(drawn_after, timeout=20_000)
     hold(viewer)
+    assert viewer.evaluate(drawn_after), "the held frame is the new body, past the fade"
     f = viewer.evaluate("window.sparring.fighters[0]")
     return float(f["max_m"][1] - f["min_m"][1])
 
