@@ -143,6 +143,7 @@ class Tally:
     answers: list[dict[str, Any]] = field(default_factory=list)
     rss: list[tuple[float, float]] = field(default_factory=list)
     health: list[dict[str, Any]] = field(default_factory=list)
+    health_missed: int = 0  # health requests that timed out during the load
 
     def count_frame(self, index: int, data: bytes) -> None:
         """One frame received by viewer ``index``; its id (header bytes 8-11) is kept."""
@@ -223,16 +224,22 @@ async def _ws_order(ws: Any, order: str) -> dict[str, Any]:
 
 
 async def _watch(live: Remote, stop: asyncio.Event, tally: Tally, t0: float) -> None:
-    """RSS every second, the server's health every five."""
-    async with httpx.AsyncClient(base_url=f"http://127.0.0.1:{live.http_port}") as http:
+    """RSS every second, the server's health every five (a late answer is a missed sample:
+    an overloaded server is what a soak is for)."""
+    url = f"http://127.0.0.1:{live.http_port}"
+    async with httpx.AsyncClient(base_url=url, timeout=10) as http:
         k = 0
         while not stop.is_set():
             tally.rss.append((time.monotonic() - t0, rss_mib(live.process.pid)))
             if k % 5 == 4:
-                h = (await http.get("/api/health", params={"window_s": 5})).json()
-                tally.health.append(
-                    {"t_s": time.monotonic() - t0, "load_1min": os.getloadavg()[0], **h}
-                )
+                try:
+                    h = (await http.get("/api/health", params={"window_s": 5})).json()
+                except httpx.HTTPError:
+                    tally.health_missed += 1
+                else:
+                    tally.health.append(
+                        {"t_s": time.monotonic() - t0, "load_1min": os.getloadavg()[0], **h}
+                    )
             k += 1
             await asyncio.sleep(1.0)
 
@@ -412,6 +419,7 @@ def report(load: Load, got: dict[str, Any], base: np.ndarray) -> dict[str, Any]:
         "load": load.__dict__,
         "baseline": stats.summary(base, "us"),
         "server_alive": got["alive"],
+        "health_requests_missed": tally.health_missed,  # timed out (10 s) during the load
         "tick_lateness": _tick_report(load, got["idle"], got["final"], tally, base),
         "gc": soak_ticks.gc_report(got["idle"], got["final"]),
         "frames": soak_ticks.frames_report(load, tally),

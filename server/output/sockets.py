@@ -17,7 +17,7 @@ import asyncio
 import contextlib
 import json
 import logging
-from collections.abc import Awaitable, Iterable, Mapping
+from collections.abc import Iterable, Mapping
 from typing import TYPE_CHECKING, Any
 
 from fastapi import WebSocket, WebSocketDisconnect
@@ -56,9 +56,11 @@ def slot_summary(slots: Iterable[ClientSlot]) -> dict[str, int]:
 async def serve_stream(server: Server, ws: WebSocket) -> None:
     await ws.accept()
     slot = server.stream.add(f"viewer {ws.client}")
+    sending = _Sending()
     tasks = [
-        asyncio.create_task(_push_stream(server, ws, slot)),
+        asyncio.create_task(_push_stream(server, ws, slot, sending)),
         asyncio.create_task(_ignore_viewer(server, ws)),
+        asyncio.create_task(_watch_stall(sending)),
     ]
     try:
         done, _ = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
@@ -78,26 +80,45 @@ async def serve_stream(server: Server, ws: WebSocket) -> None:
         await _close_quietly(ws, 1008, "viewers are read-only")
 
 
-async def _push_stream(server: Server, ws: WebSocket, slot: ClientSlot) -> str:
-    """Send the slot's contents as they come; "stalled" if one send cannot finish."""
+class _Sending:
+    """When the viewer's send in progress started (loop time), None between sends.
+
+    One watchdog per viewer reads it, instead of a timeout around each send: in Python
+    3.11 ``asyncio.wait_for`` costs a task and a timer per call, about as much CPU as the
+    send itself, 60 times a second per viewer.
+    """
+
+    def __init__(self) -> None:
+        self.since_s: float | None = None
+
+
+async def _push_stream(server: Server, ws: WebSocket, slot: ClientSlot, sending: _Sending) -> str:
+    """Send the slot's contents as they come (the stall watchdog ends a blocked send)."""
+    loop = asyncio.get_running_loop()
     try:
-        await _within(ws.send_text(server.hello_json()))
+        sending.since_s = loop.time()
+        await ws.send_text(server.hello_json())
         while True:
+            sending.since_s = None
             texts, frame = await slot.take()
+            sending.since_s = loop.time()
             for text in texts:
-                await _within(ws.send_text(text))
+                await ws.send_text(text)
             if frame is not None:
-                await _within(ws.send_bytes(frame))
-    except TimeoutError:
-        return "stalled"
+                await ws.send_bytes(frame)
     except (WebSocketDisconnect, TooSlowError, RuntimeError, OSError) as exc:
         logger.info("stream client %s left: %s", slot.name, exc)
     return "left"
 
 
-async def _within(send: Awaitable[None]) -> None:
-    """A send that waits for the peer's socket at most ``STALLED_AFTER_S``."""
-    await asyncio.wait_for(send, STALLED_AFTER_S)
+async def _watch_stall(sending: _Sending) -> str:
+    """ "stalled" once one send has waited ``STALLED_AFTER_S`` (looked at 4 times as often)."""
+    loop = asyncio.get_running_loop()
+    while True:
+        await asyncio.sleep(STALLED_AFTER_S / 4)
+        since = sending.since_s
+        if since is not None and loop.time() - since >= STALLED_AFTER_S:
+            return "stalled"
 
 
 async def _ignore_viewer(server: Server, ws: WebSocket) -> str:

@@ -2,8 +2,9 @@
 
 About ten seconds of the full load (20 viewers, 3 slow, a 5,000/s OSC flood, orders every
 200 ms). Only non-timing properties are asserted: every order answered, the server alive,
-memory growth within the benchmark's bound, slow viewers not holding frames, and the flood's
-junk counted as rejected (up to what the kernel dropped before the server read it).
+memory growth within the benchmark's bound, slow viewers not holding frames, the flood's
+junk counted as rejected (up to what the kernel dropped before the server read it), and
+every garbage collection run by the tick loop between ticks, none inside one.
 """
 
 from __future__ import annotations
@@ -52,3 +53,17 @@ def test_the_flood_junk_is_counted_as_rejected(result: dict[str, Any]) -> None:
     assert drops is not None and counted + drops >= flood["junk"]
     for reason in ("garbage", "bad-pose", "unsupported-type-tag", "unknown-address", "oversize"):
         assert flood["by_reason"].get(reason, 0) > 0, reason
+
+
+def test_under_load_collections_run_between_ticks_only(result: dict[str, Any]) -> None:
+    gc = result["gc"]
+    assert gc["automatic"] is False and gc["frozen_objects"] > 10_000
+    assert gc["count"] > 0, gc  # the load makes garbage, and it is collected
+    assert gc["in_tick"] == 0, gc
+    assert all(g["scheduled"] == g["count"] for g in gc["generations"]), gc
+
+
+def test_fast_viewers_frames_are_counted_by_id(result: dict[str, Any]) -> None:
+    frames = result["frames"]
+    assert frames["fast_viewers_counted"] == soak.Load().viewers - soak.Load().slow
+    assert 0 < frames["frames_received"] <= frames["frames_expected"]
