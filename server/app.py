@@ -26,17 +26,19 @@ import numpy as np
 from sparring.clients.tracker_replay import sender, synthetic
 from sparring.protocol import frame as wire
 from sparring.protocol import messages
-from sparring.server import record
+from sparring.server import health, record
 from sparring.server.behaviour.clips import ClipLibrary
 from sparring.server.behaviour.planning import PlanningWorker
 from sparring.server.behaviour.strike import Planner, PlanRequest, StrikePlan
 from sparring.server.behaviour.world import Answer, World
+from sparring.server.collector import GcWatch, IdleCollector
 from sparring.server.config import Config
 from sparring.server.input import calibration
 from sparring.server.input.dtrack_server import DTrackInput
 from sparring.server.input.osc_server import OscInput
 from sparring.server.input.rejects import RejectCounter
 from sparring.server.input.samples import CharacterCommand, MarkersSample, OrderCommand, PoseSample
+from sparring.server.input.sources import SourceStats
 from sparring.server.input.vrpn import VrpnTrackerClient
 from sparring.server.motion.characters import Character
 from sparring.server.output.api import create_app
@@ -83,6 +85,8 @@ class Server:
         self._markers: deque[MarkersSample] = deque(maxlen=64)
         self._requests: deque[_Request] = deque(maxlen=1024)
         self.lateness_s: deque[float] = deque(maxlen=3600)
+        self.gc_watch = GcWatch(self.now_s)
+        self.collector = IdleCollector(cfg.gc, self.gc_watch)
         self.ticks = 0
         self._contact_ticks: set[float] = set()
         self._tasks: list[asyncio.Task[Any]] = []
@@ -92,6 +96,8 @@ class Server:
         )
         self.osc_port: int | None = None
         self.dtrack_port: int | None = None
+        self.sources: list[SourceStats] = []  # each edge's own, in /api/health
+        self._head_sample_s: float | None = None
 
     def now_s(self) -> float:
         """Server time: monotonic seconds since start."""
@@ -102,6 +108,12 @@ class Server:
     def on_sample(self, sample: PoseSample) -> None:
         if sample.body == self.cfg.tracking.head_body:
             self._samples.append(sample)
+            self._head_sample_s = sample.t_s
+
+    def inputs(self) -> health.Inputs:
+        """The inputs as health sees them now."""
+        replay = self.cfg.replay_enabled
+        return health.Inputs(self.cfg, self.sources, self._head_sample_s, replay, self.now_s())
 
     def on_markers(self, sample: MarkersSample) -> None:
         self._markers.append(sample)
@@ -206,13 +218,17 @@ class Server:
         while True:
             now = self.now_s()
             self.lateness_s.append(max(0.0, now - deadline))
+            self.gc_watch.where = "tick"
             try:
                 self.step(now)
             except Exception:
                 logger.exception("tick failed; the loop goes on")
+            self.gc_watch.where = "loop"
             deadline += period
             if self.now_s() > deadline + period:
                 deadline = self.now_s()  # fell behind by more than a tick: do not try to catch up
+            self.gc_watch.next_deadline_s = deadline
+            self.collector.collect(deadline - self.now_s())
             await asyncio.sleep(max(0.0, deadline - self.now_s()))
 
     # -- messages ----------------------------------------------------------------
@@ -239,6 +255,8 @@ class Server:
                 self.planning.submit(PlanRequest("warm_up", fighter.character, pose_root=pose))
             )
         await self._start_edges()
+        self.collector.start()  # after start-up allocated what it keeps
+        self.gc_watch.install()
         self._tasks.append(asyncio.create_task(self._tick_loop(), name="tick"))
         if self.cfg.replay_enabled:
             self._tasks.append(asyncio.create_task(self._replay(), name="replay"))
@@ -261,6 +279,7 @@ class Server:
             )
             self.osc_port = (await osc.start())[1]
             self._edges.append(osc)
+            self.sources.append(osc.stats)
         if cfg.dtrack_port:
             dt = DTrackInput(
                 self.on_sample,
@@ -274,6 +293,7 @@ class Server:
             )
             self.dtrack_port = (await dt.start())[1]
             self._edges.append(dt)
+            self.sources.append(dt.stats)
         for url in cfg.vrpn:
             vrpn = VrpnTrackerClient(
                 url,
@@ -285,10 +305,23 @@ class Server:
             )
             await vrpn.start()
             self._edges.append(vrpn)
+            self.sources.append(vrpn.stats)
 
     async def _replay(self) -> None:
-        """The simulated user: real OSC datagrams to our own port, or straight in if OSC is off."""
-        pose_at: Callable[[float], Any] = synthetic.head_pose
+        """The simulated user (a source of its own): real OSC datagrams to our own port, or
+        straight in if OSC is off."""
+        stats = SourceStats("replay", "internal", connected=True)
+        self.sources.append(stats)
+        try:
+            await self._replay_track(stats)
+        finally:
+            stats.connected = False
+
+    async def _replay_track(self, stats: SourceStats) -> None:
+        def pose_at(t_s: float) -> Any:
+            stats.packet(self.now_s())
+            return synthetic.head_pose(t_s)
+
         if self.osc_port:
             encode = sender.osc_pose_datagram(self.cfg.tracking.head_body)
             await sender.send_track(
@@ -313,6 +346,8 @@ class Server:
             with contextlib.suppress(asyncio.CancelledError):
                 await task
         self._tasks.clear()
+        self.collector.stop()
+        self.gc_watch.uninstall()
         for edge in self._edges:
             await edge.stop()
         self._edges.clear()

@@ -29,6 +29,7 @@ from pydantic import BaseModel, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from sparring import clients
+from sparring.server import health
 from sparring.server.output import sockets
 from sparring.server.output.connections import ConnectionGuard
 from sparring.server.output.hosts import WILDCARDS, AllowedHosts, allowed_hosts
@@ -130,7 +131,8 @@ def create_app(server: Server, connections: ConnectionGuard | None = None) -> Fa
 
     @app.get("/api/health")
     async def get_health(window_s: float = Query(default=60.0, gt=0.0, le=60.0)) -> dict[str, Any]:
-        """Status, rejected input per source, and tick lateness over the last ``window_s``."""
+        """Status (ok, or degraded with the reasons), each input source, rejected input per
+        source, tick lateness, garbage collections over the last ``window_s``, connections."""
         return {**_health(server, window_s), "connections": connections and connections.summary()}
 
     @app.get("/api/characters")
@@ -196,7 +198,7 @@ def _health(server: Server, window_s: float) -> dict[str, Any]:
     late = np.array(server.lateness_s)[-n:] * 1e3
     slots = list(server.stream.clients)
     return {
-        "status": "ok",
+        **health.summary(server.inputs()),  # status, degraded, head_sample_age_s, inputs
         "planner_ready": server.planner_ready,
         "ticks": server.ticks,
         "rate_hz": server.cfg.rate_hz,
@@ -206,6 +208,7 @@ def _health(server: Server, window_s: float) -> dict[str, Any]:
         "stream_clients": len(slots),
         "supervisors": len(server.supervisors.clients),
         "stream_slots": sockets.slot_summary(slots),
+        "gc": server.gc_watch.snapshot(window_s),
         "rejected": server.rejects.snapshot(),
         "rejected_total": server.rejects.total(),
     }
