@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from fastapi import Depends, FastAPI, Header, HTTPException, Query, Request, WebSocket
+from fastapi import Path as PathParam
 from fastapi.exception_handlers import (
     http_exception_handler,
     request_validation_exception_handler,
@@ -30,6 +31,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from sparring import clients
 from sparring.server.output import sockets
+from sparring.server.output.bodies import BodyCache
 from sparring.server.output.limits import BodyLimit, StreamBuffers, TooLargeError
 from sparring.server.output.security import SameOrigin, bearer_ok, recorder
 
@@ -126,6 +128,20 @@ def create_app(server: Server) -> FastAPI:
     @app.get("/api/characters")
     async def get_characters() -> list[dict[str, Any]]:
         return [c.summary() for c in server.world.characters.values()]
+
+    bodies = BodyCache()
+
+    @app.get(
+        "/api/characters/{name}/body.glb",
+        response_class=Response,
+        responses={200: {"content": {"model/gltf-binary": {}}}, 404: {"model": Detail}},
+    )
+    def get_body(name: str = PathParam(max_length=64)) -> Response:
+        """The character's skinned body, binary glTF 2.0 (a thread: the first build takes ~1 s)."""
+        character = server.world.characters.get(name)
+        if character is None:
+            raise HTTPException(404, f"unknown character {name!r}")
+        return Response(bodies.glb(character), media_type="model/gltf-binary")
 
     @app.get("/api/walls")
     async def get_walls() -> list[dict[str, Any]]:

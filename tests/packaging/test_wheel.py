@@ -54,6 +54,8 @@ def test_data_and_pages_are_in_the_wheel(wheel: Path) -> None:
         "sparring/clients/web/src/viewer.js",
         "sparring/clients/web/node_modules/three/build/three.module.js",
         "sparring/clients/web/node_modules/three/examples/jsm/controls/OrbitControls.js",
+        "sparring/clients/web/node_modules/three/examples/jsm/loaders/GLTFLoader.js",
+        "sparring/clients/web/node_modules/three/examples/jsm/utils/SkeletonUtils.js",
     ):
         assert want in names, want
 

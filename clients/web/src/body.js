@@ -55,6 +55,7 @@ function shaded(mesh) {
 export class FighterBody {
   constructor(fighter) {
     const skeleton = fighter.skeleton;
+    this.kind = 'capsules';
     this.id = fighter.id;
     this.character = fighter.character;
     this.generation = fighter.generation;

@@ -6,9 +6,11 @@
 //   &eye=x,y,z              a fixed eye in world metres instead of the tracked head
 //   &lag_ms=50              how far behind the server's "now" to draw (interpolation slack)
 //   &debug=1                show the frame id in a corner
+//   &body=skin|capsules     the server's skinned body (default) or the debug mannequin
 import { DEFAULT_IPD_M, STEREO_MODES } from './stereo.js';
 
 export const VIEWS = Object.freeze(['orbit', 'head', 'side', 'front']);
+export const BODY_KINDS = Object.freeze(['skin', 'capsules']);
 export const DEFAULT_LAG_MS = 50;
 
 function number(params, key, fallback, lo, hi) {
@@ -45,5 +47,6 @@ export function parseOptions(search) {
     eye: vector(params, 'eye'),
     lag_s: number(params, 'lag_ms', DEFAULT_LAG_MS, 0, 2000) / 1000,
     debug: flag('debug'),
+    body: choice(params, 'body', BODY_KINDS, 'skin'),
   };
 }

@@ -3,7 +3,7 @@
 // the console): what was drawn last, the cameras, and the frame id for any wall-clock instant.
 import * as THREE from 'three';
 
-import { FighterBody } from './body.js';
+import { FighterSet } from './fighters.js';
 import { FrameHistory, ServerClock, sampleAt } from './interpolation.js';
 import { checkWall } from './offaxis.js';
 import { parseOptions } from './options.js';
@@ -70,7 +70,6 @@ class Viewer {
     this.stereo = new StereoOutput(this.renderer, options.stereo);
     this.clock = new ServerClock();
     this.history = new FrameHistory();
-    this.bodies = new Map();
     this.rendered = { frame_id: null, server_time_s: null, epoch_s: null, count: 0 };
     this.events = [];
     this.connection = new StreamConnection(streamUrl(location), {
@@ -79,6 +78,7 @@ class Viewer {
       onEvent: (event) => this.event(event),
       onStatus: (status) => this.status(status),
     }, nowEpoch_s);
+    this.bodies = new FighterSet(this.room.scene, (id, g) => this.connection.skeletonFor(id, g), options.body);
     layout(this.renderer, this.view);
     window.addEventListener('resize', () => layout(this.renderer, this.view));
   }
@@ -92,7 +92,6 @@ class Viewer {
   reset() { // a new hello: nothing survives a reconnect (and server time restarts)
     this.clock.reset();
     this.history.reset();
-    this.bodies.forEach((b) => b.dispose());
     this.bodies.clear();
   }
 
@@ -130,30 +129,12 @@ class Viewer {
     return sampleAt(this.history, Math.max(t, this.history.frames[0]?.server_time_s ?? t));
   }
 
-  poseBodies(sample) {
-    for (const f of sample.fighters) {
-      const skeleton = this.connection.skeletonFor(f.fighter_id, f.generation);
-      if (!skeleton) continue; // a character change not seen yet: keep the last body this tick
-      let body = this.bodies.get(f.fighter_id);
-      if (!body || body.generation !== f.generation) {
-        body?.dispose();
-        body = new FighterBody(skeleton);
-        this.bodies.set(f.fighter_id, body);
-        this.room.scene.add(body.group);
-      }
-      body.setPose(f.root_position_m, f.local_rotations);
-    }
-    for (const [id, body] of this.bodies) {
-      if (!sample.fighters.some((f) => f.fighter_id === id)) { body.dispose(); this.bodies.delete(id); }
-    }
-  }
-
   draw() {
     if (this.paused) return; // the last image stays on screen (tests compare it with the state)
     const epoch_s = nowEpoch_s();
     const sample = this.sampleAtEpoch(epoch_s);
     if (sample) {
-      this.poseBodies(sample);
+      this.bodies.pose(sample);
       this.room.update(sample);
       if (this.room.head.userData.hidden) this.room.head.visible = false;
     }
@@ -180,9 +161,23 @@ function debugApi(viewer) {
       return [...viewer.bodies.values()].map((b) => {
         const box = b.bounds();
         const joints_m = Object.fromEntries(b.joints.map((j) => [j.name, j.getWorldPosition(new THREE.Vector3()).toArray()]));
-        return { id: b.id, character: b.character, generation: b.generation, root_m: b.joints[0].position.toArray(), min_m: box.min.toArray(), max_m: box.max.toArray(), joints_m };
+        return {
+          id: b.id, character: b.character, generation: b.generation, kind: b.kind, look: b.look ?? null,
+          root_m: b.joints[0].position.toArray(), min_m: box.min.toArray(), max_m: box.max.toArray(), joints_m,
+        };
       });
     },
+    get scene() { return viewer.room.scene; },
+    /** While paused: pose the bodies as frame `frame_id` of the history (false if not kept). */
+    poseFrame(frame_id) {
+      const frame = viewer.history.frames.find((f) => f.frame_id === frame_id);
+      if (frame) viewer.bodies.pose(frame);
+      return Boolean(frame);
+    },
+    /** Skinned world positions of vertices of fighter `id`'s body (a skinned body only). */
+    skinnedVertices(id, indices) { return viewer.bodies.bodies.get(id)?.vertices?.(indices) ?? null; },
+    lowestVertex_m(id) { return viewer.bodies.bodies.get(id)?.lowest_m?.() ?? null; },
+    strikeVertices(id) { return viewer.bodies.bodies.get(id)?.strikeVertices ?? null; },
     /** Draw one more frame, then hold it (resolves once drawn); resume() goes on. */
     pause() { return new Promise((resolve) => { viewer.pauseAfterDraw = resolve; }); },
     resume() { viewer.paused = false; },

@@ -7,7 +7,7 @@ import { niceCeiling, toPixels } from '../src/plot.js';
 
 test('defaults: orbit view, mono, 64 mm between the eyes, 50 ms lag', () => {
   assert.deepEqual(parseOptions(''), {
-    wall: null, view: 'orbit', screen: null, stereo: 'mono', ipd_m: 0.064, eye: null, lag_s: 0.05, debug: false,
+    wall: null, view: 'orbit', screen: null, stereo: 'mono', ipd_m: 0.064, eye: null, lag_s: 0.05, debug: false, body: 'skin',
   });
 });
 
@@ -17,11 +17,16 @@ test('a wall is a head-coupled view of that screen', () => {
   assert.equal(o.stereo, 'anaglyph'); assert.equal(o.ipd_m, 0.07); assert.deepEqual(o.eye, [0.1, 1.6, -0.2]);
 });
 
+test('the capsule mannequin stays as a debug body', () => {
+  assert.equal(parseOptions('?body=capsules').body, 'capsules');
+});
+
 test('bad options are refused with their name', () => {
   assert.throws(() => parseOptions('?stereo=3d'), /stereo must be one of/);
   assert.throws(() => parseOptions('?ipd_m=-1'), /ipd_m must be a number/);
   assert.throws(() => parseOptions('?eye=1,2'), /eye must be x,y,z/);
   assert.throws(() => parseOptions('?view=top'), /view must be one of/);
+  assert.throws(() => parseOptions('?body=robot'), /body must be one of skin, capsules/);
 });
 
 test('axis tops are round numbers at or above the data', () => {
