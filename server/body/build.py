@@ -88,13 +88,14 @@ def build(character: Character, step_m: float | None = None) -> Body:
     step = step_m if step_m is not None else STEP_M * character.height_m / figure.REFERENCE_HEIGHT_M
     body_field = partial(shapes.body_field, solids)
     vertices, triangles = mesher.surface_nets(*_sample(solids, step), step)
-    vertices = mesher.project(body_field, vertices)
+    vertices, normals = mesher.project(body_field, vertices)
     skeleton = character.skeleton
-    joints, w = weights.skin_weights(solids, skeleton.parents, vertices)
-    nearest = np.argmin(shapes.distances(solids, vertices), axis=1)
+    to_solids = shapes.distances(solids, vertices)
+    joints, w = weights.skin_weights(solids, skeleton.parents, to_solids)
+    nearest = np.argmin(to_solids, axis=1)
     kit = style.look(character.name)
     return Body(
-        character.name, skeleton, vertices, mesher.normals(body_field, vertices),
+        character.name, skeleton, vertices, normals,
         style.paint(solids, vertices, nearest, _belt(character), kit), triangles, joints, w,
         inverse_bind(skeleton), _strike_vertices(character, vertices), kit,
     )  # fmt: skip

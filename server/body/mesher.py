@@ -108,15 +108,11 @@ def gradient(f: Field, p: Array, h_m: float = 1e-4) -> Array:
     return np.stack([(f(p + e[i]) - f(p - e[i])) / (2 * h_m) for i in range(3)], axis=-1)
 
 
-def project(f: Field, p: Array, steps: int = 2) -> Array:
-    """Points moved onto the field's zero set by Newton steps along its gradient."""
-    for _ in range(steps):
-        g = gradient(f, p)
-        p = p - (f(p) / np.maximum((g * g).sum(axis=-1), 1e-12))[:, None] * g
-    return p
-
-
-def normals(f: Field, p: Array) -> Array:
-    """``(V, 3)`` unit outward normals: the field's normalised gradient."""
+def project(f: Field, p: Array) -> tuple[Array, Array]:
+    """Points moved onto the field's zero set by a Newton step along its gradient, and the
+    unit outward normals there (surface nets' vertices are within a cell of the surface,
+    where one step lands within a fraction of a millimetre)."""
     g = gradient(f, p)
-    return g / np.maximum(np.linalg.norm(g, axis=-1, keepdims=True), 1e-12)
+    g2 = np.maximum((g * g).sum(axis=-1), 1e-12)
+    on = p - (f(p) / g2)[:, None] * g
+    return on, g / np.sqrt(g2)[:, None]

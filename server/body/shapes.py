@@ -109,10 +109,14 @@ def smooth_min(a: Array, b: Array, k: float) -> Array:
 
 
 def body_field(solids: list[Solid] | tuple[Solid, ...], p: Array) -> Array:
-    """``(...,)`` signed distance of the whole body (solids blended in order)."""
-    out = np.full(p.shape[:-1], np.inf)
+    """``(N,)`` signed distance of the whole body at points ``p`` ``(N, 3)`` (solids blended
+    in order). Each solid is only evaluated within its blend distance of its bounds, which
+    changes nothing near the surface (the only place the mesher asks) and saves most of it."""
+    out = np.full(p.shape[0], np.inf)
     for s in solids:
-        out = smooth_min(out, s.distance(p), s.blend_m)
+        lo, hi = s.bounds()
+        near = np.flatnonzero(np.all((p >= lo - s.blend_m) & (p <= hi + s.blend_m), axis=1))
+        out[near] = smooth_min(out[near], s.distance(p[near]), s.blend_m)
     return out
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from sparring.server.body.shapes import Array, Solid, distances
+from sparring.server.body.shapes import Array, Solid
 
 INFLUENCES = 4
 SOFTEN_M = 0.012  # the width of a seam between two solids' joints
@@ -31,12 +31,13 @@ def neighbours(parents: NDArray[np.int64]) -> NDArray[np.bool_]:
 
 
 def skin_weights(
-    solids: list[Solid], parents: NDArray[np.int64], vertices: Array
+    solids: list[Solid], parents: NDArray[np.int64], distances_m: Array
 ) -> tuple[NDArray[np.uint16], NDArray[np.float32]]:
-    """``(V, 4)`` joint indices and ``(V, 4)`` weights summing to 1 (unused slots: weight 0)."""
-    d = np.maximum(distances(solids, vertices), 0.0)  # (V, S)
+    """``(V, 4)`` joint indices and ``(V, 4)`` weights summing to 1 (unused slots: weight 0),
+    from each vertex's distance to each solid, ``(V, S)`` metres."""
+    d = np.maximum(distances_m, 0.0)
     owners = np.array([s.owner for s in solids])
-    per_joint = np.zeros((vertices.shape[0], parents.size))
+    per_joint = np.zeros((d.shape[0], parents.size))
     np.add.at(per_joint.T, owners, ((SOFTEN_M + d) ** -POWER).T)
     nearest = owners[np.argmin(d, axis=1)]
     per_joint *= neighbours(parents)[nearest]

@@ -78,9 +78,12 @@ def _answer_json(answer: Any) -> JSONResponse:
 
 
 def create_app(server: Server) -> FastAPI:
+    bodies = BodyCache()
+
     @contextlib.asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
         await server.start()
+        bodies.warm_in_background(server.world.characters.values())
         try:
             yield
         finally:
@@ -128,8 +131,6 @@ def create_app(server: Server) -> FastAPI:
     @app.get("/api/characters")
     async def get_characters() -> list[dict[str, Any]]:
         return [c.summary() for c in server.world.characters.values()]
-
-    bodies = BodyCache()
 
     @app.get(
         "/api/characters/{name}/body.glb",

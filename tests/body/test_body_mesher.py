@@ -46,9 +46,8 @@ def test_projection_puts_vertices_on_the_surface_and_normals_point_out() -> None
         return np.linalg.norm(p, axis=-1) - 0.5
 
     v, _ = mesher.surface_nets(_grid([(0.0, 0.0, 0.0)], 0.5, step), np.full(3, -1.0), step)
-    on = mesher.project(field, v)
+    on, n = mesher.project(field, v)
     assert np.abs(np.linalg.norm(on, axis=1) - 0.5).max() < 1e-6
-    n = mesher.normals(field, on)
     np.testing.assert_allclose(n, on / 0.5, atol=1e-6)
 
 

@@ -165,10 +165,13 @@ def open_page(browser: Browser, server: Running) -> Iterator[Callable[..., Page]
 
 
 def wait_drawn(page: Page, frames: int = 10, timeout_s: float = 20) -> None:
-    """Wait until the viewer has drawn `frames` frames with a fighter in them."""
+    """Wait until the viewer has drawn `frames` frames with a fighter in them, as the body
+    the page asked for (a skinned body is drawn as capsules while its glTF loads)."""
     page.wait_for_function(
         f"""() => window.sparring && window.sparring.rendered.frame_id !== null
                && window.sparring.fighters.length > 0
+               && window.sparring.fighters.every(
+                    f => f.kind === window.sparring.viewer.options.body)
                && (window.sparring._seen ??= window.sparring.rendered.count) + {frames}
                   <= window.sparring.rendered.count""",
         timeout=timeout_s * 1000,
@@ -203,11 +206,23 @@ def screenshot(page: Page, name: str) -> np.ndarray:
     return np.frombuffer(base64.b64decode(data), dtype=np.uint8).reshape(h, w, 4)[..., :3]
 
 
-def body_mask(rgb: np.ndarray) -> np.ndarray:
-    """(H, W) bool: pixels of the fighter's uniform (a saturated orange, hue 5-35 degrees)."""
+def body_mask(rgb: np.ndarray, gi: str = "#d4531c") -> np.ndarray:
+    """(H, W) bool: pixels of the fighter's gi (its hue within 14 degrees, saturated).
+
+    The default is the master's orange; other characters' gis are in
+    ``window.sparring.fighters[i].look.gi``.
+    """
     c = rgb.astype(np.float64) / 255
     mx, mn = c.max(axis=-1), c.min(axis=-1)
     sat = np.where(mx > 0, (mx - mn) / np.maximum(mx, 1e-9), 0)
+    off = (_hue(c) - _hue(_rgb(gi)) + 180) % 360 - 180
+    return (sat > 0.55) & (mx > 0.2) & (np.abs(off) < 14)
+
+
+def _hue(c: np.ndarray) -> np.ndarray:
     r, g, b = c[..., 0], c[..., 1], c[..., 2]
-    hue = np.degrees(np.arctan2(np.sqrt(3) * (g - b), 2 * r - g - b)) % 360
-    return (sat > 0.55) & (mx > 0.2) & (hue > 5) & (hue < 35)
+    return np.degrees(np.arctan2(np.sqrt(3) * (g - b), 2 * r - g - b)) % 360
+
+
+def _rgb(colour: str) -> np.ndarray:
+    return np.array([int(colour[i : i + 2], 16) / 255 for i in (1, 3, 5)])

@@ -86,9 +86,8 @@ def test_left_kick_key_starts_a_strike_seen_as_another_pose(
 
 
 def _height_px(viewer: Page) -> int:
-    mask = body_mask(
-        screenshot(viewer, f"character-{viewer.evaluate('window.sparring.fighters[0].character')}")
-    )
+    fighter = viewer.evaluate("window.sparring.fighters[0]")
+    mask = body_mask(screenshot(viewer, f"character-{fighter['character']}"), fighter["look"]["gi"])
     rows = np.flatnonzero(mask.any(axis=1))
     return int(rows[-1] - rows[0])
 
@@ -96,7 +95,11 @@ def _height_px(viewer: Page) -> int:
 def _switch(panel: Page, viewer: Page, name: str) -> float:
     panel.select_option("#character-pick", name)
     panel.click("#character-apply")
-    viewer.wait_for_function(f"window.sparring.fighters[0]?.character === '{name}'", timeout=10_000)
+    viewer.wait_for_function(
+        f"""window.sparring.fighters[0]?.character === '{name}'
+            && window.sparring.fighters[0].kind === 'skin'""",
+        timeout=20_000,
+    )
     wait_drawn(viewer, 20)
     hold(viewer)
     f = viewer.evaluate("window.sparring.fighters[0]")

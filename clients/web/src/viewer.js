@@ -178,6 +178,8 @@ function debugApi(viewer) {
     skinnedVertices(id, indices) { return viewer.bodies.bodies.get(id)?.vertices?.(indices) ?? null; },
     lowestVertex_m(id) { return viewer.bodies.bodies.get(id)?.lowest_m?.() ?? null; },
     strikeVertices(id) { return viewer.bodies.bodies.get(id)?.strikeVertices ?? null; },
+    /** An unlit white material (for silhouettes: scene.overrideMaterial). */
+    flatWhite() { return new THREE.MeshBasicMaterial({ color: 0xffffff }); },
     /** Draw one more frame, then hold it (resolves once drawn); resume() goes on. */
     pause() { return new Promise((resolve) => { viewer.pauseAfterDraw = resolve; }); },
     resume() { viewer.paused = false; },
