@@ -87,9 +87,8 @@ def test_left_kick_key_starts_a_strike_seen_as_another_pose(
 
 
 def _height_px(viewer: Page) -> int:
-    mask = body_mask(
-        screenshot(viewer, f"character-{viewer.evaluate('window.sparring.fighters[0].character')}")
-    )
+    fighter = viewer.evaluate("window.sparring.fighters[0]")
+    mask = body_mask(screenshot(viewer, f"character-{fighter['character']}"), fighter["look"]["gi"])
     rows = np.flatnonzero(mask.any(axis=1))
     return int(rows[-1] - rows[0])
 
@@ -106,6 +105,7 @@ def _switch(panel: Page, viewer: Page, name: str) -> float:
     viewer.wait_for_function(changed, timeout=10_000)
     settled_s = viewer.evaluate(f"({changed}).t_s") + CHARACTER_FADE_S
     drawn_after = f"""() => window.sparring.fighters[0]?.character === '{name}'
+        && window.sparring.fighters[0].kind === 'skin'
         && window.sparring.rendered.server_time_s > {settled_s}"""
     viewer.wait_for_function(drawn_after, timeout=20_000)
     hold(viewer)
