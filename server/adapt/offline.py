@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from sparring.server.adapt import blend, capture, feet, pipeline
+from sparring.server.adapt import blend, capture, feet, footing, pipeline
 from sparring.server.adapt import body as bd
 from sparring.server.adapt import representation as rp
 from sparring.server.motion import bvh, joint_map, kinematics, quat, units
@@ -28,7 +28,7 @@ from sparring.server.motion.skeleton import Skeleton
 Array = NDArray[np.float64]
 GUARD = "guard"
 LEAD_FRAMES = 10
-TAIL_FRAMES = 15
+TAIL_FRAMES = 30  # room for a settling step per foot (footing.SETTLE_S each)
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,6 +143,14 @@ def run(
     tail_root = tail_root + (root[-1] - tail_root[0]) * np.array([1.0, 0, 1])  # guard in place
     tail_rot, tail_root = blend.inertialize(lrot[-2:], root[-2:], tail_rot, tail_root, dt)
     all_rot = np.concatenate((lead_rot, lrot, tail_rot))
-    all_root = lifted(character.skeleton, all_rot, np.concatenate((lead_root, root, tail_root)))
+    all_root = np.concatenate((lead_root, root, tail_root))
+    # The adapted strike plants its own feet; the guard's are held through the blends only.
+    strike_planted = feet.detect(feet.toe_bases(s.gpos_m), dt)
+    strike_planted[int(np.ceil(blend_s / dt)) :] = False
+    guard = np.ones((LEAD_FRAMES, 2), bool), np.ones((len(tail_rot), 2), bool)
+    planted = np.concatenate((guard[0], strike_planted, guard[1]))
+    in_guard = np.arange(len(all_rot)) >= LEAD_FRAMES + len(lrot)
+    all_rot = footing.hold(character.skeleton, all_rot, all_root, planted, dt, in_guard)
+    all_root = lifted(character.skeleton, all_rot, all_root)
     motion = Motion.from_root(character.skeleton, all_root, all_rot, dt)
     return Result(motion, s, LEAD_FRAMES + contact - begin, support, begin, adapt_s)

@@ -15,6 +15,7 @@ from enum import StrEnum
 import numpy as np
 from numpy.typing import NDArray
 
+from sparring.server.adapt import footing
 from sparring.server.behaviour import locomotion
 from sparring.server.behaviour.clips import ClipLibrary, anchored, on_character, root_travel_m
 from sparring.server.behaviour.strike import StrikePlan
@@ -83,6 +84,9 @@ class Fighter:
         self._cache: dict[tuple[str, str], Motion] = {}
         self._fade: tuple[sampling.Pose, float, float] | None = None
         self._last_pose: sampling.Pose | None = None
+        self._shown: tuple[float, sampling.Pose] | None = None  # the pose of the last now_s
+        self.footing = footing.Footing()
+        self._contacts: dict[int, tuple[Motion, NDArray[np.bool_]]] = {}
         self.playing = self._start("guard", now_s, self.yaw_rad, fade=False)
 
     # -- clips -------------------------------------------------------------------
@@ -101,6 +105,7 @@ class Fighter:
         return _Playing(kind, self.clip_motion(name), now_s, self.root_m.copy(), self.yaw_rad, yaw1)
 
     def _fade_from_last(self, now_s: float, duration_s: float) -> None:
+        self._shown = None
         if self._last_pose is not None:
             self._fade = (self._last_pose, now_s, duration_s)
 
@@ -135,7 +140,7 @@ class Fighter:
 
     def _finish(self, now_s: float) -> None:
         p = self.playing
-        if p.kind == "step":
+        if p.kind in ("step", "strike"):  # a strike that travels ends the fighter elsewhere
             self.root_m = p.origin_m + quat.apply(
                 quat.yaw_rotation(p.yaw0_rad), root_travel_m(p.motion)
             )
@@ -162,7 +167,9 @@ class Fighter:
         self.root_m, self.yaw_rad = np.array(root_m, dtype=np.float64), yaw_rad
         self.playing = self._start("guard", now_s, yaw_rad, fade=False)
         self._last_pose = None
+        self._shown = None
         self._fade = None
+        self.footing.reset()
 
     def can_strike(self) -> str | None:
         """None if a strike may start now, else the reason it may not."""
@@ -257,7 +264,37 @@ class Fighter:
     # -- pose --------------------------------------------------------------------
 
     def pose(self, now_s: float) -> sampling.Pose:
-        """World pose now: root position ``(3,)`` m and local rotations ``(J, 4)`` (root: world)."""
+        """World pose now: root position ``(3,)`` m and local rotations ``(J, 4)`` (root: world),
+        planted feet held where they stand (``footing``)."""
+        if self._shown is not None and self._shown[0] == now_s:
+            return self._shown[1]
+        p = self.playing
+        pose = self.footing.apply(
+            self.character.skeleton,
+            self._clip_pose(now_s),
+            self._planted(p, now_s),
+            now_s,
+            settle=p.kind == "guard",
+        )
+        self._last_pose = pose
+        self._shown = (now_s, pose)
+        return pose
+
+    def planted(self, now_s: float) -> NDArray[np.float64]:
+        """``(2,)`` whether the playing clip has the left and right foot planted now."""
+        return self._planted(self.playing, now_s)
+
+    def _planted(self, p: _Playing, now_s: float) -> NDArray[np.float64]:
+        key = id(p.motion)
+        if key not in self._contacts or self._contacts[key][0] is not p.motion:
+            if len(self._contacts) > 64:
+                self._contacts.clear()
+            self._contacts[key] = (p.motion, footing.contacts(p.motion))
+        flags = self._contacts[key][1]
+        return footing.planted_at(flags, p.t(now_s), p.motion.frame_time_s, p.kind == "guard")
+
+    def _clip_pose(self, now_s: float) -> sampling.Pose:
+        """The playing clip's pose now, cross-faded from the last one shown."""
         p = self.playing
         root, lrot = sampling.at_time(p.motion, p.t(now_s), loop=p.kind == "guard")
         r = quat.yaw_rotation(p.yaw(now_s))
@@ -274,5 +311,4 @@ class Fighter:
             pose = sampling.blend(start, pose, w)
             if w >= 1.0:
                 self._fade = None
-        self._last_pose = pose
         return pose

@@ -25,6 +25,13 @@ ORDERS: tuple[str, ...] = ("kick-left", "kick-right", "punch-left", "punch-right
 #: A strike may start at most this many frames before its contact (1 s at 30 Hz): the
 #: leaves are the wind-up poses, not a whole take's idle lead-in.
 MAX_LEAD_FRAMES = 30
+#: The least time from a strike's start frame to its contact, seconds, by kind: a person's
+#: fastest strikes take about this long from the guard (accad-male2, strike point above
+#: 1 m/s to contact: straight punches 0.17-0.23 s, kicks 0.30-0.47 s). A start closer to
+#: contact than this would have the blend from the fighter's pose throw the strike point
+#: (a roundhouse entered 4 frames before contact put the foot from the floor to head
+#: height in two frames), so the search never returns one.
+MIN_LEAD_S = {"punch": 0.15, "kick": 0.3}
 #: Frames after the contact that still count as the strike passing the target.
 HIT_TAIL_FRAMES = 6
 
@@ -65,6 +72,7 @@ class ClipFeatures:
     poses: F64
     roots: F64
     strike_m: F64
+    min_lead_frames: int = 0  # start frames end this many frames before the contact
 
     def __post_init__(self) -> None:
         f = self.poses.shape[0]
@@ -92,9 +100,11 @@ class ClipFeatures:
 
     @property
     def n_starts(self) -> int:
-        """Start frames: ``first_start`` to the contact (none for guards and steps, which
-        no order returns; they add no leaves)."""
-        return self.contact_frame + 1 - self.first_start if self.order >= 0 else 0
+        """Start frames: ``first_start`` to ``min_lead_frames`` before the contact (at least
+        one; none for guards and steps, which no order returns: they add no leaves)."""
+        if self.order < 0:
+            return 0
+        return max(1, self.contact_frame + 1 - self.min_lead_frames - self.first_start)
 
     @property
     def hit_stop(self) -> int:
@@ -135,4 +145,5 @@ def from_motion(
     roots = features.root_frames(gpos[:, skel.index(roles["hips"])], facing_rad)
     poses = features.clip_postures(features.humanoid_cloud(motion), facing_rad)
     strike = gpos[:, skel.index(joint)] if is_strike else np.zeros((motion.n_frames, 3))
-    return ClipFeatures(name, kind, side, joint, contact, poses, roots, strike)
+    lead = round(MIN_LEAD_S.get(kind, 0.0) / motion.frame_time_s) if is_strike else 0
+    return ClipFeatures(name, kind, side, joint, contact, poses, roots, strike, lead)

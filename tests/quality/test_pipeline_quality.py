@@ -152,26 +152,23 @@ TARGETS = {
     "hit": Target("hit_m", HIT_MAX_M, False),
 }
 
-_BLEND_IN = "all of it in the blend into the strike (inertialised, no foot constraint)"
 #: (database, target) pairs missed today: the worst figure measured (at the commit that
-#: wrote them; strikes missing / strikes in the grid) and where it comes from.
+#: wrote them; strikes missing / strikes in the grid) and where it comes from. The library
+#: meets every target since the blends hold the planted feet (adapt.footing).
 FAILING: dict[tuple[str, str], str] = {
-    ("library", "support_skating"): f"3.3 cm, giant kick-right kick-free-right, 22/72: {_BLEND_IN}",
-    ("library", "contact_skating"): "6.4 cm, stocky kick-right kick-free-right, 29/72: the blend "
-    "in and the return to guard",
-    ("accad", "support_skating"): f"36 cm, lanky punch-right Male2_E6_HookRight, 44/72: "
-    f"{_BLEND_IN}",
-    ("accad", "contact_skating"): "11.6 cm, master punch-right Male2_E4_CrossRight, 72/72: the "
-    "capture's own foot travel after the solved window, and the blends",
-    ("accad", "joint_speed"): "18.1 m/s, giant kick-left Male2_G14_RoundhouseBodyLeft, 4/72",
+    ("accad", "support_skating"): "12.9 cm, giant kick-right Male2_G15_RoundhouseBodyRight, "
+    "30/72: the pipeline holds the support foot over d(t)'s window while the capture pivots "
+    "or steps on it",
+    ("accad", "contact_skating"): "11.1 cm, longlegs punch-right Male2_E4_CrossRight, 69/72: "
+    "the capture's own foot travel after the solved window",
+    ("accad", "joint_speed"): "16.5 m/s, giant kick-left Male2_G8_RoundhouseLeft, 3/72",
     ("accad", "root_speed"): "6.0 m/s, lanky kick-left Male2_G1_SidekickLeadingLeft, 4/72",
-    ("accad", "flips"): "5 elbow flips, giant punch-left Male2_E7_UppercutLeft, 18/72",
-    ("bandai", "support_skating"): "6.1 cm, lanky punch-left punch_normal_002~mirror, 29/72: "
-    f"{_BLEND_IN}",
-    ("bandai", "contact_skating"): "5.3 cm, lanky punch-left punch_normal_001, 54/72",
+    ("accad", "flips"): "5 elbow flips, giant punch-left Male2_E7_UppercutLeft, 12/72",
+    ("bandai", "support_skating"): "2.1 cm, lanky punch-right punch_normal_002, 9/72: the "
+    "multi-punch take plays to its end (5 s of shuffling steps)",
     ("bandai", "root_speed"): "5.0 m/s, longlegs kick-right kick_normal_001, 15/72",
-    ("bandai", "flips"): "8 elbows swinging > 90 degrees round their limb line in a frame, "
-    "lanky punch-left punch_normal_002~mirror, 54/72",
+    ("bandai", "flips"): "9 elbows swinging > 90 degrees round their limb line in a frame, "
+    "stocky punch-left punch_normal_002~mirror, 54/72",
 }
 
 

@@ -1,0 +1,167 @@
+"""Planted feet in the world: what keeps a fighter's feet still while it stands on them.
+
+Every clip the fighter plays (guard, steps, strikes) says, per frame, which foot is planted
+(``contacts``: the clip's own balls of the feet, low and slow, as ``adapt.feet.detect``
+finds them). A foot that becomes planted is anchored where its ball is in the world; while
+the clip keeps it planted the foot stays there, ball and heel, whatever the clip, the
+cross-fade between clips or the turn of a step does to the rest of the body
+(``motion.legs.place``). When the clip lifts the foot, the difference between the spot and
+where the clip has the foot decays over ``RELEASE_S`` (inertialisation: the foot follows the
+clip's own motion at once, plus a fading offset), so nothing pops and nothing lags.
+
+In the guard, a foot standing further than ``SETTLE_M`` from where the guard puts it, or
+turned more than ``SETTLE_RAD`` from it, takes a settling step there, lifted
+``SETTLE_LIFT_M``, ``SETTLE_S`` long, one foot at a time: a strike that ended in another
+stance, a step that turned the body or a change of character never leaves the feet gliding
+into the guard. Pure state and arrays; time is ``now_s``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sparring.server.adapt import feet
+from sparring.server.motion import kinematics, legs, quat
+from sparring.server.motion.motion import Motion
+from sparring.server.motion.skeleton import Skeleton
+
+Array = NDArray[np.float64]
+Pose = tuple[Array, Array]
+RELEASE_S = 0.1
+SETTLE_M = 0.06
+SETTLE_RAD = np.radians(12.0)
+SETTLE_S = 0.28
+SETTLE_LIFT_M = 0.06
+
+
+def contacts(motion: Motion) -> NDArray[np.bool_]:
+    """``(F, 2)`` planted flags (left, right) of a humanoid clip, from its own feet."""
+    balls = kinematics.positions(motion)[:, legs.leg_joints(motion.skeleton)[:, 3]]
+    return feet.detect(balls, motion.frame_time_s)
+
+
+def planted_at(flags: NDArray[np.bool_], t_s: float, frame_time_s: float, loop: bool) -> Array:
+    """``(2,)`` flags of the frame nearest ``t_s`` (wrapped for a loop, else clamped)."""
+    n = flags.shape[0]
+    k = round(t_s / frame_time_s)
+    k = k % max(n - 1, 1) if loop else min(max(k, 0), n - 1)
+    return flags[k]
+
+
+def _smooth(u: float) -> float:
+    u = min(max(u, 0.0), 1.0)
+    return u * u * (3.0 - 2.0 * u)
+
+
+@dataclass
+class _Foot:
+    spot: Pose | None = None  # the planted ball (m) and foot rotation, world
+    offset: Pose | None = None  # spot minus the clip's foot when a release or settle began
+    moved_s: float = 0.0
+    settling: bool = False
+
+    def leave(self, free: Pose, now_s: float, settling: bool) -> None:
+        """Start leaving the spot for where the clip has the foot (``free``)."""
+        assert self.spot is not None
+        rot = quat.mul(self.spot[1], quat.inv(free[1]))
+        self.offset, self.moved_s, self.settling = (self.spot[0] - free[0], rot), now_s, settling
+        self.spot = None
+
+    def target(self, free: Pose, now_s: float) -> Pose:
+        """Ball and foot rotation this tick, given where the clip has them (``free``)."""
+        if self.offset is None:
+            assert self.spot is not None
+            return self.spot
+        u = (now_s - self.moved_s) / (SETTLE_S if self.settling else RELEASE_S)
+        s = _smooth(u)
+        pos = free[0] + (1.0 - s) * self.offset[0]
+        if self.settling:
+            pos[1] += SETTLE_LIFT_M * np.sin(np.pi * min(max(u, 0.0), 1.0))
+        rot = quat.slerp(self.offset[1], quat.identity(), np.asarray(s))
+        return pos, quat.mul(rot, free[1])
+
+
+class Footing:
+    """Both feet of one fighter; ``apply`` once per tick on the pose about to be shown."""
+
+    def __init__(self) -> None:
+        self._feet = (_Foot(), _Foot())
+
+    def reset(self) -> None:
+        """Forget the spots (the fighter was placed elsewhere)."""
+        self._feet = (_Foot(), _Foot())
+
+    def apply(
+        self, skel: Skeleton, pose: Pose, planted: Array, now_s: float, settle: bool
+    ) -> Pose:
+        """The pose with its legs on the feet; ``planted`` ``(2,)`` from the clip;
+        ``settle``: the clip is the guard, so feet out of its stance may step into it."""
+        root, lrot = pose
+        free_m, free_q = legs.feet_now(skel, root, lrot)
+        ball_m, foot_q = free_m.copy(), free_q.copy()
+        weight = np.zeros(2)
+        for side, foot in enumerate(self._feet):
+            free = (free_m[side], free_q[side])
+            may_settle = settle and not self._feet[1 - side].settling
+            if self._advance(foot, bool(planted[side]), free, now_s, may_settle):
+                (ball_m[side], foot_q[side]), weight[side] = foot.target(free, now_s), 1.0
+        if not weight.any():
+            return pose
+        ankle_m = legs.ankle_for_ball(skel, ball_m, foot_q)
+        placed = legs.place(skel, root, lrot, ankle_m, foot_q, weight)
+        return root, legs.clear_toes(skel, root, placed)
+
+    @staticmethod
+    def _advance(f: _Foot, planted: bool, free: Pose, now_s: float, settle: bool) -> bool:
+        """One foot's state this tick; True while it is held or on its way somewhere."""
+        if f.settling:
+            if now_s - f.moved_s < SETTLE_S:
+                return True
+            f.spot, f.offset, f.settling = (free[0].copy(), free[1].copy()), None, False
+        if planted:
+            if f.spot is None and (f.offset is None or f.settling):
+                f.spot, f.offset = (free[0].copy(), free[1].copy()), None
+            elif f.spot is None:  # landing while still leaving: land where the foot is now
+                f.spot, f.offset = f.target(free, now_s), None
+            elif settle and _out_of_stance(f.spot, free):
+                f.leave(free, now_s, settling=True)
+            return True
+        if f.spot is not None:
+            f.leave(free, now_s, settling=False)
+        if f.offset is not None and now_s - f.moved_s < RELEASE_S:
+            return True
+        f.offset = None
+        return False
+
+
+def _out_of_stance(spot: Pose, free: Pose) -> bool:
+    far = np.linalg.norm((spot[0] - free[0])[[0, 2]]) > SETTLE_M
+    return bool(far or quat.angle(quat.mul(quat.inv(spot[1]), free[1])) > SETTLE_RAD)
+
+
+def hold(
+    skel: Skeleton,
+    lrot: Array,
+    root_m: Array,
+    planted: NDArray[np.bool_],
+    dt_s: float,
+    settle: NDArray[np.bool_] | None = None,
+) -> Array:
+    """A whole motion's legs on its planted feet, frame by frame as the live fighter does.
+
+    Args:
+        lrot: ``(F, J, 4)``; root_m: ``(F, 3)``; planted: ``(F, 2)`` per frame and foot.
+        settle: ``(F,)`` frames that may take settling steps (the guard), default none.
+
+    Returns:
+        ``(F, J, 4)`` local rotations, only the legs' changed.
+    """
+    footing = Footing()
+    may = np.zeros(len(lrot), bool) if settle is None else settle
+    out = np.empty_like(lrot)
+    for k in range(len(lrot)):
+        out[k] = footing.apply(skel, (root_m[k], lrot[k]), planted[k], k * dt_s, bool(may[k]))[1]
+    return out
