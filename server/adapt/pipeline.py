@@ -131,7 +131,11 @@ def adapt(
     eff = posed.gpos_m[..., c.effector, :]
     d_c = np.asarray(target_m, dtype=np.float64)[..., None, :] - eff[..., contact : contact + 1, :]
     active = np.flatnonzero(w > 0.0)
-    solved = sv.solve(posed.take(active), body, order, eff[..., active, :] + w[active, None] * d_c)
+    at = int(np.searchsorted(active, contact))
+    solved = sv.solve(
+        posed.take(active), body, order, eff[..., active, :] + w[active, None] * d_c,
+        phase=w[active], at=at,
+    )  # fmt: skip
     g, r, s = posed.gpos_m, posed.rot_m, posed.swivel  # decode's own arrays: not shared
     g[..., active, :, :], r[..., active, :, :, :] = solved.posed.gpos_m, solved.posed.rot_m
     s[..., active, :, :] = solved.posed.swivel

@@ -28,6 +28,7 @@ from functools import cache
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
 
 from sparring.server.adapt import body as bd
 from sparring.server.adapt import limb, vec
@@ -204,12 +205,37 @@ def _apply(p: Posed, body: Body, c: Chain, target: Array, m_i: Array | None, m_o
     return Posed(g, r, swivel)
 
 
-def solve(p: Posed, body: Body, order: str, target_m: Array) -> Solved:
+def _paced(m: Array, th: Array, phase: Array, at: int) -> tuple[Array, Array]:
+    """The part rotation of pose ``at`` (``m`` ``(..., F, 3, 3)``) applied to every pose as
+    the fraction ``phase`` ``(F,)`` of it: one smooth turn over the strike, not a turn per
+    frame that only starts when the limb alone falls short (a pelvis snapping 15 cm in
+    the three frames before a kick's contact)."""
+    rotvec = Rotation.from_matrix(m[..., at, :, :].reshape(-1, 3, 3)).as_rotvec()
+    rotvec = rotvec.reshape((*m.shape[:-3], 1, 3)) * phase[:, None]
+    mats = Rotation.from_rotvec(rotvec.reshape(-1, 3)).as_matrix().reshape(m.shape)
+    return mats, th[..., at : at + 1] * phase
+
+
+def solve(
+    p: Posed,
+    body: Body,
+    order: str,
+    target_m: Array,
+    phase: Array | None = None,
+    at: int | None = None,
+) -> Solved:
     """Bring the strike point of ``order`` to ``target_m`` (``(..., 3)``, broadcast with
-    the poses) in every pose of ``p`` on ``body``."""
+    the poses) in every pose of ``p`` on ``body``.
+
+    With ``phase`` ``(F,)`` (the d(t) weights of the poses) and ``at`` (the contact pose),
+    the trunk and pelvis turn solved for the contact pose is spread over the poses by
+    ``phase``; only the limb is solved per pose (it meets its target wherever it can)."""
     c = chain(order)
     target = np.array(np.broadcast_to(target_m, (*p.gpos_m.shape[:-2], 3)), dtype=np.float64)
     m_i, m_o, th_i, th_o = _iterate(p, body, c, target)
+    if phase is not None and at is not None:
+        ph = np.asarray(phase, dtype=np.float64)
+        (m_i, th_i), (m_o, th_o) = _paced(m_i, th_i, ph, at), _paced(m_o, th_o, ph, at)
     turned = bool(np.any(th_i > 0.0) or np.any(th_o > 0.0))
     out = _apply(p, body, c, target, m_i if turned else None, m_o)
     res = vec.norm(out.gpos_m[..., c.effector, :] - target)

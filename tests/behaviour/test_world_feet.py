@@ -23,10 +23,8 @@ DT = 1 / 60
 Q = np.array([0.0, 0.0, 0.0, 1.0])
 ORDERS = ("punch-left", "kick-right", "punch-right", "kick-left")
 SECONDS = 16.0
-ROOT_SPEED_MAX_M_S = 4.0
-#: Not met yet (measured): the live kick's solver moves the pelvis 15 cm in the three
-#: frames before contact and back in two (5.2-5.7 m/s), the same before the feet were held.
-ROOT_POPS = {"kid", "master", "stocky"}
+ROOT_SPEED_MAX_M_S = 4.0  # issue 11 (the kicks' pelvis turn snapped at 5.2-5.7 m/s before
+# the solver paced it over the strike)
 
 
 @functools.cache
@@ -94,6 +92,6 @@ def test_the_body_stays_a_body(name: str) -> None:
     assert q.lowest_joint_m >= -0.01, (q.lowest_joint, q.lowest_frame)
     assert q.pelvis_ratio >= 0.7
     assert q.peak_joint_speed_m_s <= 15.0, q.fastest_joint
-    assert q.root_speed_m_s <= ROOT_SPEED_MAX_M_S or name in ROOT_POPS, q.root_speed_m_s
+    assert q.root_speed_m_s <= ROOT_SPEED_MAX_M_S, q.root_speed_m_s
     assert q.bone_change_m < 1e-9
     assert q.n_flips == 0, q.flips

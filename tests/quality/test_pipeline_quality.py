@@ -154,7 +154,8 @@ TARGETS = {
 
 #: (database, target) pairs missed today: the worst figure measured (at the commit that
 #: wrote them; strikes missing / strikes in the grid) and where it comes from. The library
-#: meets every target since the blends hold the planted feet (adapt.footing).
+#: meets every target since the blends hold the planted feet (adapt.footing); the root
+#: speed is met everywhere since the solver paces the trunk and pelvis turn over the strike.
 FAILING: dict[tuple[str, str], str] = {
     ("accad", "support_skating"): "12.9 cm, giant kick-right Male2_G15_RoundhouseBodyRight, "
     "30/72: the pipeline holds the support foot over d(t)'s window while the capture pivots "
@@ -162,13 +163,11 @@ FAILING: dict[tuple[str, str], str] = {
     ("accad", "contact_skating"): "11.1 cm, longlegs punch-right Male2_E4_CrossRight, 69/72: "
     "the capture's own foot travel after the solved window",
     ("accad", "joint_speed"): "16.5 m/s, giant kick-left Male2_G8_RoundhouseLeft, 3/72",
-    ("accad", "root_speed"): "6.0 m/s, lanky kick-left Male2_G1_SidekickLeadingLeft, 4/72",
-    ("accad", "flips"): "5 elbow flips, giant punch-left Male2_E7_UppercutLeft, 12/72",
+    ("accad", "flips"): "5 elbow flips, giant punch-left Male2_E7_UppercutLeft, 13/72",
     ("bandai", "support_skating"): "2.1 cm, lanky punch-right punch_normal_002, 9/72: the "
     "multi-punch take plays to its end (5 s of shuffling steps)",
-    ("bandai", "root_speed"): "5.0 m/s, longlegs kick-right kick_normal_001, 15/72",
-    ("bandai", "flips"): "9 elbows swinging > 90 degrees round their limb line in a frame, "
-    "stocky punch-left punch_normal_002~mirror, 54/72",
+    ("bandai", "flips"): "11 elbows swinging > 90 degrees round their limb line in a frame, "
+    "kid punch-left punch_normal_002~mirror, 54/72",
 }
 
 
