@@ -26,13 +26,14 @@ import numpy as np
 from sparring.clients.tracker_replay import sender, synthetic
 from sparring.protocol import frame as wire
 from sparring.protocol import messages
-from sparring.server import health, record
+from sparring.server import health, record, startup, stopping
 from sparring.server.behaviour.clips import ClipLibrary
 from sparring.server.behaviour.planning import PlanningWorker
 from sparring.server.behaviour.strike import Planner, PlanRequest, StrikePlan
 from sparring.server.behaviour.world import Answer, World
 from sparring.server.collector import GcWatch, IdleCollector
 from sparring.server.config import Config
+from sparring.server.failures import FailureLog
 from sparring.server.input import calibration
 from sparring.server.input.dtrack_server import DTrackInput
 from sparring.server.input.osc_server import OscInput
@@ -69,9 +70,12 @@ class Server:
         library: ClipLibrary,
         characters: dict[str, Character],
         planner: Planner | None = None,
+        bound: startup.Bound | None = None,
     ) -> None:
-        """``planner``: plan strikes in a thread with it; None: in a planning process."""
+        """``planner``: plan strikes in a thread with it; None: in a planning process.
+        ``bound``: the OSC and DTrack sockets to serve (None: the edges bind their own)."""
         self.cfg = cfg
+        self._bound = bound
         self.token = cfg.token or secrets.token_urlsafe(18)
         self._t0 = time.monotonic()
         self.rejects = RejectCounter()
@@ -89,6 +93,7 @@ class Server:
         self.collector = IdleCollector(cfg.gc, self.gc_watch)
         self.ticks = 0
         self._contact_ticks: set[float] = set()
+        self.tick_failures = FailureLog(logger, "tick")
         self._tasks: list[asyncio.Task[Any]] = []
         self._edges: list[Any] = []
         self.log = (
@@ -147,21 +152,30 @@ class Server:
         instead of waiting for the next deadline (the simulation is driven by time, so an
         extra step between two deadlines is just a finer step)."""
         future = self.planning.submit(job)
+        future.add_done_callback(self._plan_done)
+        return future
+
+    def _plan_done(self, _future: Future[StrikePlan]) -> None:
+        """(planning thread) Tick at once, unless the server stopped meanwhile."""
         loop = self._loop
         if loop is not None:
-            future.add_done_callback(lambda _f: loop.call_soon_threadsafe(self._extra_tick))
-        return future
+            with contextlib.suppress(RuntimeError):  # the loop closed as the plan finished
+                loop.call_soon_threadsafe(self._extra_tick)
 
     @property
     def planner_ready(self) -> bool:
         """Whether strike planning has started and run every order once (warm caches)."""
-        return bool(self._warm_ups) and all(f.done() for f in self._warm_ups)
+        return bool(self._warm_ups) and all(
+            f.done() and not f.cancelled() and f.exception() is None for f in self._warm_ups
+        )
 
     def _extra_tick(self) -> None:
+        if self._loop is None:
+            return  # stopped: the world is no longer stepped
         try:
             self.step(self.now_s())
-        except Exception:
-            logger.exception("extra tick failed; the loop goes on")
+        except Exception as exc:
+            self.tick_failures.record("extra tick", exc)
 
     # -- tick --------------------------------------------------------------------
 
@@ -186,6 +200,8 @@ class Server:
         if self.log is not None:
             self.log.tick(now_s)
         out = self.world.tick(now_s)
+        for where, exc in out.errors:
+            self.tick_failures.record(where, exc)
         for fid in out.skeleton_changed:
             self.stream.publish_text(messages.skeleton_json(self.fighter_message(fid)))
         for event in out.events:
@@ -221,8 +237,8 @@ class Server:
             self.gc_watch.where = "tick"
             try:
                 self.step(now)
-            except Exception:
-                logger.exception("tick failed; the loop goes on")
+            except Exception as exc:
+                self.tick_failures.record("tick", exc)
             self.gc_watch.where = "loop"
             deadline += period
             if self.now_s() > deadline + period:
@@ -277,7 +293,7 @@ class Server:
                 command_networks=cfg.osc_order_sources,
                 clock=self.now_s,
             )
-            self.osc_port = (await osc.start())[1]
+            self.osc_port = (await osc.start(self._bound.osc if self._bound else None))[1]
             self._edges.append(osc)
             self.sources.append(osc.stats)
         if cfg.dtrack_port:
@@ -291,7 +307,7 @@ class Server:
                 calibration=calibration.preset(t.dtrack_calibration),
                 clock=self.now_s,
             )
-            self.dtrack_port = (await dt.start())[1]
+            self.dtrack_port = (await dt.start(self._bound.dtrack if self._bound else None))[1]
             self._edges.append(dt)
             self.sources.append(dt.stats)
         for url in cfg.vrpn:
@@ -340,6 +356,7 @@ class Server:
             await asyncio.sleep(period)
 
     async def stop(self) -> None:
+        self._loop = None  # plans finishing from now on tick nothing
         for task in self._tasks:
             task.cancel()
         for task in self._tasks:
@@ -369,10 +386,12 @@ async def run(
     characters: dict[str, Character],
     planner: Planner | None = None,
     on_ready: Callable[[Running], object] | None = None,
+    bound: startup.Bound | None = None,
 ) -> None:
-    """Serve until cancelled (or SIGINT); ``on_ready`` is called once the HTTP port is bound.
+    """Serve until cancelled (or SIGINT/SIGTERM); ``on_ready`` is called once serving.
 
     ``planner``: plan strikes in a thread with it; None: in a planning process of its own.
+    ``bound``: the sockets to serve (``startup.bind``; None: bound here, first).
     """
     with warnings.catch_warnings():
         # uvicorn warns at import about its legacy websockets module; we use the sans-I/O one.
@@ -380,7 +399,8 @@ async def run(
         import uvicorn
 
     guard = ConnectionGuard.for_config(cfg)  # the fd budget, refused before anything starts
-    server = Server(cfg, library, characters, planner)
+    bound = bound or startup.bind(cfg)
+    server = Server(cfg, library, characters, planner, bound)
     config = uvicorn.Config(
         create_app(server, guard),
         host=cfg.host,
@@ -397,14 +417,18 @@ async def run(
     )
     quiet_edges(asyncio.get_running_loop())
     web = uvicorn.Server(config)
-    serving = asyncio.create_task(web.serve())
-    while not web.started:
-        if serving.done():
-            await serving  # startup failed: raise its error
-            raise OSError(f"could not serve on {cfg.host}:{cfg.http_port}")
-        await asyncio.sleep(0.01)
-    widen_listen_queues(web.servers)
-    port = web.servers[0].sockets[0].getsockname()[1]
-    if on_ready is not None:
-        on_ready(Running(server, port, lambda: setattr(web, "should_exit", True)))
-    await serving
+    try:
+        with stopping.on_signals(lambda: setattr(web, "should_exit", True)):
+            serving = asyncio.create_task(web.serve(sockets=[bound.http]))
+            while not web.started:
+                if serving.done():
+                    await serving  # startup failed: raise its error
+                    raise OSError(f"could not serve on {cfg.host}:{cfg.http_port}")
+                await asyncio.sleep(0.01)
+            widen_listen_queues(web.servers)
+            port = bound.http.getsockname()[1]
+            if on_ready is not None:
+                on_ready(Running(server, port, lambda: setattr(web, "should_exit", True)))
+            await serving
+    finally:
+        bound.close()

@@ -7,12 +7,16 @@ import asyncio
 import contextlib
 import json
 import logging
+from typing import TYPE_CHECKING
 
-from sparring.server import app, config, record
+from sparring.server import config, record, startup, stopping
 from sparring.server.behaviour.clips import builtin_library
 from sparring.server.behaviour.strike import make_planner
 from sparring.server.cli import Command
 from sparring.server.motion import characters
+
+if TYPE_CHECKING:
+    from sparring.server import app
 
 logger = logging.getLogger(__name__)
 
@@ -50,6 +54,7 @@ def _configure(p: argparse.ArgumentParser) -> None:
 
 
 def load_config(args: argparse.Namespace) -> config.Config:
+    startup.check_vrpn(args.vrpn or ())  # before anything slow: a typo fails in milliseconds
     overrides = {
         "host": args.host,
         "http_port": args.http_port,
@@ -83,18 +88,27 @@ def _announce(cfg: config.Config, running: app.Running) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    cfg = load_config(args)
+    """Check, bind, load, serve; Ctrl-C or SIGTERM at any point ends it with exit 0."""
+    stopping.interrupt_on_sigterm()
+    with contextlib.suppress(KeyboardInterrupt):
+        _serve(load_config(args))
+    return 0
+
+
+def _serve(cfg: config.Config) -> None:
+    from sparring.server import app  # the web stack loads once the arguments are known good
+
     if cfg.host not in ("127.0.0.1", "localhost", "::1") and cfg.token is None:
         logger.warning(
             "binding %s with a generated token: share the supervisor URL with care", cfg.host
         )
-    chars = characters.library()
-    library = builtin_library()
-    # A planning process builds its own planner from cfg; a thread shares this one.
-    planner = make_planner(cfg) if cfg.planning == "thread" else None
-    with contextlib.suppress(KeyboardInterrupt):
-        asyncio.run(app.run(cfg, library, chars, planner, on_ready=lambda r: _announce(cfg, r)))
-    return 0
+    checked = startup.check_planning(cfg)  # the database and its clips, before any port
+    with contextlib.closing(startup.bind(cfg)) as bound:
+        chars = characters.library()
+        library = builtin_library()
+        # A planning process builds its own planner from cfg; a thread shares this one.
+        planner = (checked or make_planner(cfg)) if cfg.planning == "thread" else None
+        asyncio.run(app.run(cfg, library, chars, planner, lambda r: _announce(cfg, r), bound))
 
 
 def _configure_latency(p: argparse.ArgumentParser) -> None:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from sparring.server.adapt import body as bd
 from sparring.server.adapt import spline, vec
@@ -37,7 +36,7 @@ def _frame(primary: Array, secondary: Array, p_rest: Array, s_rest: Array) -> Ar
         return np.stack((a, b, vec.cross(a, b)), axis=-1)
 
     m = basis(primary, secondary) @ np.swapaxes(basis(p_rest, s_rest), -1, -2)
-    return Rotation.from_matrix(m.reshape(-1, 3, 3)).as_quat().reshape(*m.shape[:-2], 4)
+    return quat.from_matrix(m)
 
 
 def _hinge(a: Array, b: Array, fallback: Array) -> Array:

@@ -164,6 +164,11 @@ class Fighter:
         self._last_pose = None
         self._fade = None
 
+    def back_to_guard(self, now_s: float) -> None:
+        """Guard where it stands, cross-fading from the last pose shown (after a fault)."""
+        self.playing = self._start("guard", now_s, self.yaw_rad)
+        self.state = State.GUARD
+
     def can_strike(self) -> str | None:
         """None if a strike may start now, else the reason it may not."""
         if self.state in (State.STRIKING, State.RETRACTING):

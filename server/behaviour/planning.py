@@ -6,6 +6,8 @@ process becomes 10-15 ms of wall time under the lock's 5 ms switch interval, and
 delays the tick's wake-ups. The process is started with ``spawn`` (a fork of a
 process with running threads can deadlock) and builds its own planner from the
 configuration, so only ``PlanRequest`` and ``StrikePlan`` values cross the pipe.
+It never sees SIGINT or SIGTERM (a Ctrl-C reaches the whole process group): the
+server stops it, within ``STOP_S``.
 """
 
 from __future__ import annotations
@@ -18,14 +20,16 @@ import time
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
 from typing import Any, cast
 
-from sparring.server import config
+from sparring.server import config, stopping
 from sparring.server.behaviour.strike import Planner, PlanRequest, StrikePlan, make_planner
 
 _PLANNER: Planner | None = None  # the planner of this process, when it is a planning process
+STOP_S = 0.5  # a planning process still busy this long after the stop is killed
 
 
 def _start_process(cfg_values: dict[str, Any], parent_pid: int) -> None:
     global _PLANNER
+    stopping.ignore()
     threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True).start()
     _PLANNER = make_planner(config.load(None, cfg_values, environ={}))
 
@@ -61,11 +65,22 @@ class PlanningWorker:
     def submit(self, request: PlanRequest) -> Future[StrikePlan]:
         # A warm-up job's future holds None; every other job's holds its StrikePlan.
         if self._planner is None:
-            return cast("Future[StrikePlan]", self._executor.submit(_run_in_process, request))
+            with stopping.blocked():  # the first submit spawns the process: it inherits this
+                future = self._executor.submit(_run_in_process, request)
+            return cast("Future[StrikePlan]", future)
         return cast("Future[StrikePlan]", self._executor.submit(request.run, self._planner))
 
     def shutdown(self) -> None:
+        """Stop: queued jobs cancelled, the running one given ``STOP_S``, the process gone."""
+        # The executor forgets its processes on shutdown; a long job (the start's warm-up)
+        # would hold the exit until it ends, so the process is joined here, then killed.
+        processes = list((getattr(self._executor, "_processes", None) or {}).values())
         self._executor.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.join(STOP_S)
+            if process.is_alive():
+                process.kill()
+                process.join(STOP_S)
 
 
 def run_now(planner: Planner, request: PlanRequest) -> Future[StrikePlan]:

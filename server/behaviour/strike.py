@@ -90,7 +90,8 @@ class Planner:
         self._bodies: dict[str, bd.Body] = {}
         self._lock = threading.Lock()
 
-    def _clip(self, name: str) -> Clip:
+    def clip(self, name: str) -> Clip:
+        """Database clip ``name``, loaded on first use (``sparring serve`` loads all at start)."""
         with self._lock:
             if name not in self._clips:
                 self._clips[name] = self._load_clip(name)
@@ -122,7 +123,7 @@ class Planner:
 
     def replan(self, plan: StrikePlan, character: Character) -> StrikePlan:
         """The same clip, alignment and target on another character (a switch mid-strike)."""
-        clip = self._clip(plan.clip).moved(plan.align_yaw_rad, plan.align_translation_m)
+        clip = self.clip(plan.clip).moved(plan.align_yaw_rad, plan.align_translation_m)
         chosen = _Chosen(
             clip,
             plan.clip,
@@ -149,7 +150,7 @@ class Planner:
         )
         search_ms = (time.perf_counter() - t0) * 1e3
         shift = np.asarray(res.align_translation_m, dtype=np.float64)
-        clip = self._clip(res.clip).moved(res.align_yaw_rad, shift)
+        clip = self.clip(res.clip).moved(res.align_yaw_rad, shift)
         return _Chosen(
             clip, res.clip, res.start_frame, res.contact_frame, search_ms, res.align_yaw_rad, shift
         )

@@ -9,6 +9,7 @@ tick after its plan is ready (the app ticks once more as soon as a plan is done)
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 from collections.abc import Callable
 from concurrent.futures import Future
@@ -24,7 +25,7 @@ from sparring.server.behaviour import locomotion, views
 from sparring.server.behaviour.clips import ClipLibrary
 from sparring.server.behaviour.fighter import Fighter, State
 from sparring.server.behaviour.strike import PlanRequest, StrikePlan
-from sparring.server.behaviour.tracking import HeadTracker
+from sparring.server.behaviour.tracking import HeadState, HeadTracker
 from sparring.server.config import Config
 from sparring.server.input.samples import MarkersSample, PoseSample
 from sparring.server.motion import quat
@@ -58,6 +59,7 @@ class TickOutput:
     frame: wire.Frame
     events: list[Event] = field(default_factory=list)
     skeleton_changed: list[int] = field(default_factory=list)
+    errors: list[tuple[str, Exception]] = field(default_factory=list)  # (where, what raised)
 
 
 class World:
@@ -89,6 +91,8 @@ class World:
         self._striking: dict[int, tuple[int, NDArray[np.float64]]] = {}
         self._events: list[Event] = []
         self._skeleton_changed: list[int] = []
+        self._errors: list[tuple[str, Exception]] = []
+        self.plans_failed = 0  # accepted orders refused because planning failed
         self._was_lost = True
         self._placed = False
         self._markers: MarkersSample | None = None
@@ -132,15 +136,44 @@ class World:
         pending = _Pending(oid, order, target, None, now_s)
         self._pending[fid] = pending
         if self.fighters[fid].state != State.MOVING:
-            self._submit_plan(pending, self.fighters[fid], now_s)
+            failed = self._submit_plan(fid, pending, now_s)
+            if failed is not None:
+                return Answer(False, order_id=oid, reason=failed)
         return Answer(True, order_id=oid)
 
-    def _submit_plan(self, pending: _Pending, fighter: Fighter, now_s: float) -> None:
-        """Plan in the frame the strike will start from (a step in progress finishes first)."""
+    def _submit_plan(self, fid: int, pending: _Pending, now_s: float) -> str | None:
+        """Plan in the frame the strike will start from (a step in progress finishes first).
+
+        None, or why the planner could not take the job (the order is then refused).
+        """
+        fighter = self.fighters[fid]
         target_root = fighter.to_root_frame(pending.target_m)
         character, pose, order = fighter.character, fighter.pose_root(now_s), pending.order
-        pending.future = self.submit(PlanRequest("plan", character, order, target_root, pose))
+        try:
+            pending.future = self.submit(PlanRequest("plan", character, order, target_root, pose))
+        except Exception as exc:  # e.g. the planning process died: refused, not stuck
+            return self._plan_failed(fid, pending, exc, now_s)
         pending.planned_s = now_s
+        return None
+
+    def _plan_failed(self, fid: int, pending: _Pending, exc: Exception, now_s: float) -> str:
+        self.plans_failed += 1
+        return self._drop_pending(fid, pending, f"planning failed: {_describe(exc)}", now_s)
+
+    def _drop_pending(self, fid: int, pending: _Pending, reason: str, now_s: float) -> str:
+        """An accepted order that will not be struck: ``order_refused`` with its reason."""
+        self._pending.pop(fid, None)
+        self._events.append(
+            Event(
+                "order_refused",
+                now_s,
+                fighter_id=fid,
+                order=pending.order,
+                reason=reason,
+                extra={"order_id": pending.order_id},
+            )
+        )
+        return reason
 
     def preparing(self, fighter_id: int) -> bool:
         """Whether an order for this fighter is accepted but its strike not started yet."""
@@ -175,7 +208,9 @@ class World:
         if plan is not None and fid not in self._pending:
             # Mid-strike: the same strike, re-adapted to the new body (the switch cross-fades).
             character = fighter.character
-            self._replans[fid] = self.submit(PlanRequest("replan", character, plan=plan))
+            # Without a planner the strike plays on, retargeted but not re-adapted.
+            with contextlib.suppress(Exception):
+                self._replans[fid] = self.submit(PlanRequest("replan", character, plan=plan))
         self._skeleton_changed.append(fid)
         self._events.append(
             Event("character_changed", now_s, fighter_id=fid, extra={"character": name})
@@ -190,17 +225,38 @@ class World:
         return sorted(t for t in due if t is not None)
 
     def tick(self, now_s: float) -> TickOutput:
-        head = self.tracker.state(now_s)
-        self._tracking_events(now_s, head.tracking == "lost")
-        for fid, fighter in self.fighters.items():
-            self._start_ready_strike(fid, fighter, now_s)
-            self._swap_ready_replan(fid, fighter, now_s)
-            for what in fighter.update(now_s, head, hold=fid in self._pending):
-                self._strike_event(fid, fighter, what, now_s)
-        out = TickOutput(self._frame(now_s), self._events, self._skeleton_changed)
-        self._events, self._skeleton_changed = [], []
-        self.frame_id = (self.frame_id + 1) % (1 << 32)
-        return out
+        """One step. A fighter whose step raises goes back to guard and the others go on;
+        what raised is in ``errors``. The frame id advances even if the frame fails."""
+        try:
+            head = self.tracker.state(now_s)
+            self._tracking_events(now_s, head.tracking == "lost")
+            for fid, fighter in self.fighters.items():
+                try:
+                    self._tick_fighter(fid, fighter, head, now_s)
+                except Exception as exc:
+                    self._errors.append((f"fighter {fid}", exc))
+                    self._back_to_guard(fid, fighter, exc, now_s)
+            frame = self._frame(now_s)
+            out = TickOutput(frame, self._events, self._skeleton_changed, self._errors)
+            self._events, self._skeleton_changed, self._errors = [], [], []
+            return out
+        finally:
+            self.frame_id = (self.frame_id + 1) % (1 << 32)
+
+    def _tick_fighter(self, fid: int, fighter: Fighter, head: HeadState, now_s: float) -> None:
+        self._start_ready_strike(fid, fighter, now_s)
+        self._swap_ready_replan(fid, fighter, now_s)
+        for what in fighter.update(now_s, head, hold=fid in self._pending):
+            self._strike_event(fid, fighter, what, now_s)
+
+    def _back_to_guard(self, fid: int, fighter: Fighter, exc: Exception, now_s: float) -> None:
+        """After a failed step: its order refused, no strike running, the fighter in guard."""
+        pending = self._pending.get(fid)
+        if pending is not None:
+            self._drop_pending(fid, pending, f"tick failed: {_describe(exc)}", now_s)
+        self._striking.pop(fid, None)
+        self._replans.pop(fid, None)
+        fighter.back_to_guard(now_s)
 
     def _tracking_events(self, now_s: float, lost: bool) -> None:
         if not lost and not self._placed:
@@ -222,28 +278,19 @@ class World:
         pending = self._pending.get(fid)
         if pending is None or fighter.state == State.MOVING:
             return  # a step finishes first: strikes start from planted feet
-        if pending.future is None:
-            self._submit_plan(pending, fighter, now_s)
+        if pending.future is None and self._submit_plan(fid, pending, now_s) is not None:
+            return
         if not self.gate("strike_started", fid, now_s):
             return
         assert pending.future is not None
         if not pending.future.done():
             return
-        del self._pending[fid]
         try:
             plan = pending.future.result()
         except Exception as exc:  # a failed plan is one refused order, not a dead tick
-            self._events.append(
-                Event(
-                    "order_refused",
-                    now_s,
-                    fighter_id=fid,
-                    order=pending.order,
-                    reason=f"planning failed: {exc}",
-                    extra={"order_id": pending.order_id},
-                )
-            )
+            self._plan_failed(fid, pending, exc, now_s)
             return
+        del self._pending[fid]
         fighter.start_strike(plan, now_s, 1.0 / self.cfg.rate_hz)
         self._striking[fid] = (pending.order_id, pending.target_m)
         self._events.append(
@@ -322,3 +369,8 @@ class World:
     def snapshot(self, now_s: float) -> dict[str, Any]:
         """The state as ``GET /api/state`` shows it (JSON-ready)."""
         return views.snapshot(self, now_s)
+
+
+def _describe(exc: BaseException) -> str:
+    text = str(exc)
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import socket
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -133,12 +134,11 @@ class DTrackInput:
         self.stats = SourceStats(source, "udp")
         self._transport: asyncio.DatagramTransport | None = None
 
-    async def start(self) -> tuple[str, int]:
-        """Bind and serve; returns the bound (host, port) (useful with port 0)."""
+    async def start(self, sock: socket.socket | None = None) -> tuple[str, int]:
+        """Bind (or serve ``sock``, already bound); returns the bound (host, port)."""
         loop = asyncio.get_running_loop()
-        transport, _ = await loop.create_datagram_endpoint(
-            lambda: _Protocol(self), local_addr=(self._host, self._port)
-        )
+        where: dict[str, Any] = {"sock": sock} if sock else {"local_addr": (self._host, self._port)}
+        transport, _ = await loop.create_datagram_endpoint(lambda: _Protocol(self), **where)
         self._transport = transport
         self.stats.connected = True
         host, port = transport.get_extra_info("sockname")[:2]

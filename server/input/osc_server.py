@@ -21,6 +21,7 @@ from __future__ import annotations
 import asyncio
 import ipaddress
 import logging
+import socket
 import struct
 import time
 from collections.abc import Callable, Iterable, Mapping
@@ -161,10 +162,9 @@ class _Server(AsyncIOOSCUDPServer):
         super().__init__(address, edge.dispatcher, loop)  # type: ignore[arg-type]
         self._edge = edge
 
-    def create_serve_endpoint(self) -> Any:
-        return self._loop.create_datagram_endpoint(
-            lambda: _Protocol(self._edge), local_addr=self._server_address
-        )
+    def create_serve_endpoint(self, sock: socket.socket | None = None) -> Any:
+        where: dict[str, Any] = {"sock": sock} if sock else {"local_addr": self._server_address}
+        return self._loop.create_datagram_endpoint(lambda: _Protocol(self._edge), **where)
 
 
 class OscInput:
@@ -222,9 +222,10 @@ class OscInput:
         dispatcher.set_default_handler(self._unknown, needs_reply_address=True)
         return dispatcher
 
-    async def start(self) -> tuple[str, int]:
-        """Bind and serve; returns the bound (host, port) (useful with port 0)."""
-        transport, _ = await _Server((self._host, self._port), self).create_serve_endpoint()
+    async def start(self, sock: socket.socket | None = None) -> tuple[str, int]:
+        """Bind (or serve ``sock``, already bound); returns the bound (host, port)."""
+        server = _Server((self._host, self._port), self)
+        transport, _ = await server.create_serve_endpoint(sock)
         self._transport = transport
         self.stats.connected = True
         host, port = transport.get_extra_info("sockname")[:2]

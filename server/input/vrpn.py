@@ -105,6 +105,7 @@ class VrpnTrackerClient:
         self.connect_failures = 0
         a = self.address
         self.stats = SourceStats(f"vrpn {a.device}@{a.host}:{a.port}", "tcp")
+        self._warned = False  # this outage was reported (once, at warning level)
 
     async def start(self) -> None:
         """Start connecting (returns at once; the task reconnects until stop())."""
@@ -139,7 +140,7 @@ class VrpnTrackerClient:
             )
         except (OSError, TimeoutError) as exc:
             self.connect_failures += 1
-            log.debug("VRPN connect to %s:%d failed: %s", host, port, exc)
+            self._unreachable(exc)
             return False
         handshook = False
         try:
@@ -148,7 +149,8 @@ class VrpnTrackerClient:
             self.sessions += 1
             self.connected.set()
             self.stats.connected = True
-            log.info("VRPN connected to %s@%s:%d", self.address.device, host, port)
+            self._warned = False
+            log.info("VRPN %s connected", self._name())
             await self._read_messages(reader)
         except _SessionEndError as closed:
             if closed.reason is not None:
@@ -161,6 +163,23 @@ class VrpnTrackerClient:
             with contextlib.suppress(Exception):
                 await writer.wait_closed()
         return handshook
+
+    def _name(self) -> str:
+        a = self.address
+        return f"{a.device}@tcp://{a.host}:{a.port}"
+
+    def _unreachable(self, exc: BaseException) -> None:
+        """Once per outage at warning level (the default shows it); each retry at debug."""
+        why = str(exc) or f"no answer within {self._timeouts[0]:g} s"
+        if self._warned:
+            log.debug("VRPN %s still unreachable: %s", self._name(), why)
+            return
+        self._warned = True
+        initial, maximum = self._backoff
+        log.warning(
+            "VRPN %s unreachable: %s; retrying every %g to %g s",
+            self._name(), why, initial, maximum,
+        )  # fmt: skip
 
     async def _read(
         self, reader: asyncio.StreamReader, n: int, timeout: float | None, boundary: bool = False

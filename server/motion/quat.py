@@ -16,6 +16,9 @@ products below are written out because the hot paths (forward kinematics over al
 frames, constraint solving for a hundred characters) call them on small arrays
 thousands of times a tick, where ``Rotation``'s object construction costs more than
 the arithmetic (measured here: ``mul`` is about 5x faster on (60, 22, 4) arrays).
+``Rotation`` is imported by the conversions that use it: scipy.spatial takes 0.3-0.6 s
+to import, which every ``sparring`` command would otherwise pay before it can even
+reject a bad flag.
 """
 
 from __future__ import annotations
@@ -24,7 +27,6 @@ import warnings
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 Array = NDArray[np.float64]
 
@@ -104,6 +106,8 @@ def from_axis_angle(axis: ArrayLike, angle_rad: ArrayLike) -> Array:
 
 def from_euler(order: str, angles_rad: ArrayLike) -> Array:
     """Quaternions from intrinsic Euler angles ``(..., 3)`` in ``order`` (e.g. ``"ZXY"``)."""
+    from scipy.spatial.transform import Rotation
+
     angles = np.asarray(angles_rad, dtype=np.float64)
     flat = Rotation.from_euler(order, angles.reshape(-1, 3)).as_quat()
     return flat.reshape(*angles.shape[:-1], 4)
@@ -111,12 +115,22 @@ def from_euler(order: str, angles_rad: ArrayLike) -> Array:
 
 def to_euler(order: str, q: ArrayLike) -> Array:
     """Intrinsic Euler angles ``(..., 3)`` in radians, in ``order``, from quaternions."""
+    from scipy.spatial.transform import Rotation
+
     q = np.asarray(q, dtype=np.float64)
     with warnings.catch_warnings():
         # At gimbal lock scipy picks one of the equivalent angle sets: the rotation is exact.
         warnings.filterwarnings("ignore", message="Gimbal lock detected")
         flat = Rotation.from_quat(q.reshape(-1, 4)).as_euler(order)
     return flat.reshape(*q.shape[:-1], 3)
+
+
+def from_matrix(m: ArrayLike) -> Array:
+    """Quaternions from rotation matrices ``(..., 3, 3)``."""
+    from scipy.spatial.transform import Rotation
+
+    m = np.asarray(m, dtype=np.float64)
+    return Rotation.from_matrix(m.reshape(-1, 3, 3)).as_quat().reshape(*m.shape[:-2], 4)
 
 
 def yaw_rotation(yaw_rad: ArrayLike) -> Array:

@@ -217,6 +217,8 @@ def _health(server: Server, window_s: float) -> dict[str, Any]:
         **health.summary(server.inputs()),  # status, degraded, head_sample_age_s, inputs
         "planner_ready": server.planner_ready,
         "ticks": server.ticks,
+        "tick_errors": server.tick_failures.total,
+        "plans_failed": server.world.plans_failed,
         "rate_hz": server.cfg.rate_hz,
         "tick_late_p50_ms": float(np.median(late)) if late.size else None,
         "tick_late_p99_ms": float(np.percentile(late, 99)) if late.size else None,

@@ -17,7 +17,6 @@ from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
-from sklearn.cluster import KMeans, MiniBatchKMeans
 
 from sparring.server.search import align, bank
 from sparring.server.search.clips import ORDERS
@@ -47,6 +46,10 @@ def procrustes(poses: F64, weights: F64, rounds: int = 3) -> F64:
 
 def kmeans(flat: NDArray[np.float32], k: int, seed: int) -> tuple[NDArray[np.float32], I64]:
     """Centroids ``(k, D)`` and labels ``(N,)`` of weight-scaled flat clouds ``(N, D)``."""
+    # Imported here: scikit-learn costs about 0.45 s, and only building a database needs it
+    # (`sparring serve` checks its arguments before anything slow loads).
+    from sklearn.cluster import KMeans, MiniBatchKMeans
+
     k = min(k, flat.shape[0])
     if flat.shape[0] > MINIBATCH_ABOVE:
         km: KMeans | MiniBatchKMeans = MiniBatchKMeans(

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import zipfile
+import zlib
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -34,6 +35,17 @@ FORMAT = "sparring-search-db"
 #: held pelvis-heading position clouds): older files are rebuilt, not converted.
 VERSION = 3
 MAX_BYTES = 4 << 30  # a 1000x library is about 0.2 GB; a file declaring more is refused
+# What reading a damaged file raises besides zipfile's and numpy's own errors: zlib's
+# for a flipped bit in a deflate stream, NotImplementedError for nonsense zip flags.
+_DAMAGE = (
+    OSError,
+    ValueError,
+    KeyError,
+    EOFError,
+    zipfile.BadZipFile,
+    zlib.error,
+    NotImplementedError,
+)
 _ARRAYS = tuple(f.name for f in fields(Database) if f.name not in ("actor_height_m", "clips"))
 _STORE_ARRAYS = ("source_bytes", "source_ptr")
 
@@ -125,7 +137,7 @@ def _read(path: Path, extra: tuple[str, ...] = ()) -> tuple[dict[str, Any], dict
         raise
     except FileNotFoundError:
         raise DatabaseError(f"{path}: no such database file") from None
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+    except _DAMAGE as exc:
         raise DatabaseError(
             f"{path}: not a readable database file ({type(exc).__name__}: {exc})"
         ) from None
