@@ -54,7 +54,6 @@ def _configure(p: argparse.ArgumentParser) -> None:
 
 
 def load_config(args: argparse.Namespace) -> config.Config:
-    startup.check_vrpn(args.vrpn or ())  # before anything slow: a typo fails in milliseconds
     overrides = {
         "host": args.host,
         "http_port": args.http_port,
@@ -69,7 +68,10 @@ def load_config(args: argparse.Namespace) -> config.Config:
         "database": args.database,
         "motions_dir": args.motions_dir,
     }
-    return config.load(args.config, overrides)
+    cfg = config.load(args.config, overrides)
+    # Before anything slow loads, so a typo fails in a fraction of a second.
+    startup.check_vrpn(cfg.vrpn, "--vrpn" if args.vrpn else "vrpn")
+    return cfg
 
 
 def _announce(cfg: config.Config, running: app.Running) -> None:

@@ -4,7 +4,7 @@ A server that starts and then cannot do its job is worse than one that refuses t
 start: an operator sees "running" and a healthy ``/api/health`` while every order
 fails. So the start-up path, in this order, before anything slow loads:
 
-1. ``check_vrpn``: each ``--vrpn`` address parses (milliseconds);
+1. ``check_vrpn``: each VRPN address (``--vrpn`` or the configuration's) parses;
 2. ``check_planning``: the ``--db`` database and every clip it names load in this
    process (about a second for a capture folder), although a planning process later
    builds its own planner from the same files;
@@ -36,13 +36,13 @@ class StartupError(ValueError):
     """The server cannot start: names the flag, its value and the problem."""
 
 
-def check_vrpn(urls: Iterable[str]) -> None:
-    """Every ``--vrpn`` address parses (``StartupError`` naming the first that does not)."""
+def check_vrpn(urls: Iterable[str], source: str = "--vrpn") -> None:
+    """Every VRPN address parses (else ``StartupError`` naming ``source`` and the address)."""
     for url in urls:
         try:
             vrpn_wire.parse_url(url)
         except ValueError as exc:
-            raise StartupError(f"--vrpn: {exc}") from None
+            raise StartupError(f"{source}: {exc}") from None
 
 
 def check_planning(cfg: Config) -> Planner | None:

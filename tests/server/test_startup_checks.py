@@ -111,6 +111,13 @@ def test_a_malformed_vrpn_address_is_refused_at_once() -> None:
     print(f"malformed --vrpn refused after {min(seconds):.2f}-{max(seconds):.2f} s")
 
 
+def test_a_malformed_vrpn_address_in_a_configuration_file_is_refused(tmp_path: Path) -> None:
+    toml = tmp_path / "sparring.toml"
+    toml.write_text('vrpn = ["Head0@udp://127.0.0.1:3883"]\n')
+    line = _one_line(fail("--config", str(toml), "--http-port", "0"), "vrpn", "Head0@udp://")
+    assert "--vrpn" not in line  # it did not come from the flag
+
+
 def test_the_arguments_are_checked_before_anything_loads_or_binds(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
