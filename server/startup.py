@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sparring.server.behaviour.strike import Planner, make_planner
-from sparring.server.config import Config, ConfigError
+from sparring.server.config import Config
 from sparring.server.input import vrpn_wire
 from sparring.server.search.dbfile import DatabaseError
 
@@ -46,29 +46,28 @@ def check_vrpn(urls: Iterable[str], source: str = "--vrpn") -> None:
 
 
 def check_planning(cfg: Config) -> Planner | None:
-    """The planner for ``cfg.database`` with every clip loaded; None for the built-in library.
+    """The planner for ``cfg.database`` with every clip ready; None for the built-in library.
 
     The built-in library ships with the program (its tests load it); a database file
-    and its clips come from the operator, so they are read here, once, in full.
+    and its clips (checked against ``--motions`` when given) come from the operator, so
+    they are read here, once, in full: the file, each clip parsed, each converted as a
+    strike would use it.
     """
     if cfg.database is None:
         return None
     folder = cfg.motions_dir
-    if folder is not None and not Path(folder).expanduser().is_dir():
+    if folder is not None and not Path(folder).is_dir():
         raise StartupError(f"--motions {folder}: no such folder")
     try:
         planner = make_planner(cfg)
-    except DatabaseError as exc:  # it names the file
+    except DatabaseError as exc:  # it names the file and, for a clip, the clip
         raise StartupError(f"--db: {exc}") from None
-    except ConfigError as exc:
-        raise StartupError(f"--db {cfg.database}: {exc}") from None
     for info in planner.db.clips:
         try:
             planner.clip(info.name)
         except (OSError, ValueError) as exc:
-            where = f"--motions {folder}" if folder is not None else f"--db {cfg.database}"
             raise StartupError(
-                f"{where}: clip {info.name!r} of {cfg.database} cannot be loaded: {exc}"
+                f"--db {cfg.database}: clip {info.name!r} cannot be used: {exc}"
             ) from None
     return planner
 

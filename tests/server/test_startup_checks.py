@@ -68,14 +68,13 @@ def test_a_truncated_empty_missing_or_damaged_database_is_refused(
 
 def test_a_missing_motions_folder_or_clip_is_refused(accad_db: Path, tmp_path: Path) -> None:
     nowhere = tmp_path / "nowhere"
-    _one_line(fail("--db", str(accad_db), "--motions", str(nowhere)), "--motions", str(nowhere),
-              "no such folder")  # fmt: skip
+    ended = fail("--db", str(accad_db), "--motions", str(nowhere))
+    _one_line(ended, "--motions", str(nowhere), "no such folder")
     partial = tmp_path / "partial"
     shutil.copytree(ACCAD, partial)
     (partial / "Male2_E1_JabLeft.bvh").unlink()
-    line = _one_line(fail("--db", str(accad_db), "--motions", str(partial)), "--motions")
-    assert "Male2_E1_JabLeft" in line and "cannot be loaded" in line
-    _one_line(fail("--db", str(accad_db)), "--db", str(accad_db), "motions")
+    ended = fail("--db", str(accad_db), "--motions", str(partial))
+    _one_line(ended, "--db", str(accad_db), str(partial / "Male2_E1_JabLeft.bvh"), "missing")
 
 
 @pytest.fixture
