@@ -12,9 +12,11 @@ server stops it, within ``STOP_S``.
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
 import multiprocessing
 import os
+import sys
 import threading
 import time
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
@@ -30,8 +32,21 @@ STOP_S = 0.5  # a planning process still busy this long after the stop is killed
 def _start_process(cfg_values: dict[str, Any], parent_pid: int) -> None:
     global _PLANNER
     stopping.ignore()
+    atexit.register(_exit_at_once)
     threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True).start()
     _PLANNER = make_planner(config.load(None, cfg_values, environ={}))
+
+
+def _exit_at_once() -> None:
+    """The planning process's last step: skip the interpreter's teardown of the planner.
+
+    Freeing the database and caches object by object took 0.5-1 s of a loaded machine,
+    which held the server's exit; the process has nothing else to release (its parent
+    owns the queues and their semaphores), so once its output is flushed it just ends.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 def _exit_with_parent(parent_pid: int) -> None:
