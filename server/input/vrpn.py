@@ -128,6 +128,11 @@ class VrpnTrackerClient:
         while True:
             if await self._connect_once():
                 delay = initial  # a good session resets the back-off
+            if self._task is None:
+                # stop() cancelled us, but Python 3.11's wait_for drops a cancellation that
+                # meets a connect or read ending at the same moment: without this check the
+                # client went on retrying and the server's shutdown waited for it for ever.
+                return
             await asyncio.sleep(delay)
             delay = min(delay * 2, maximum)
 

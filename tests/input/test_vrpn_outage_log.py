@@ -4,6 +4,7 @@ each retry at debug, one info line when it answers (and a new outage warns again
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 import socket
 
@@ -58,3 +59,30 @@ def test_an_outage_warns_once_retries_at_debug_and_the_reconnect_is_one_info_lin
     retries = [m for m in _lines(caplog, logging.DEBUG) if "still unreachable" in m]
     assert len(retries) >= 8
     assert _lines(caplog, logging.INFO).count(f"VRPN {name} connected") == 1
+
+
+def test_stop_ends_the_client_even_if_a_connect_swallows_the_cancellation() -> None:
+    """Python 3.11's wait_for returns the inner result when the cancel and the result meet:
+    the attempt then looks like a plain failure, and the client must still stop."""
+    attempts = []
+
+    async def swallowing_attempt() -> bool:
+        attempts.append(1)
+        with contextlib.suppress(asyncio.CancelledError):  # as wait_for does at that moment
+            await asyncio.sleep(10)
+        return False
+
+    async def main() -> bool:
+        url = f"Tracker0@tcp://127.0.0.1:{_closed_port()}"
+        client = VrpnTrackerClient(url, lambda _s: None, RejectCounter(), backoff_initial_s=5.0)
+        client._connect_once = swallowing_attempt  # type: ignore[method-assign]
+        await client.start()
+        task = client._task
+        assert task is not None
+        await until(lambda: bool(attempts))
+        stopping = asyncio.create_task(client.stop())
+        await asyncio.wait([stopping], timeout=2.0)  # waits without cancelling anything
+        return stopping.done() and task.done()
+
+    assert asyncio.run(main()), "the client was still running after stop()"
+    assert attempts == [1]
