@@ -116,7 +116,12 @@ class VrpnTrackerClient:
         """Close the connection and end the task; safe to call twice."""
         task, self._task = self._task, None
         if task is not None:
-            task.cancel()
+            # Python 3.11's wait_for drops a cancellation that meets a connect or a read
+            # ending at the same moment; the client then went on (retrying, or reading a
+            # live stream) and the server's shutdown waited for it for ever.
+            while not task.done():
+                task.cancel()
+                await asyncio.wait([task], timeout=0.1)
             with contextlib.suppress(asyncio.CancelledError):
                 await task
         self.connected.clear()
@@ -128,11 +133,6 @@ class VrpnTrackerClient:
         while True:
             if await self._connect_once():
                 delay = initial  # a good session resets the back-off
-            if self._task is None:
-                # stop() cancelled us, but Python 3.11's wait_for drops a cancellation that
-                # meets a connect or read ending at the same moment: without this check the
-                # client went on retrying and the server's shutdown waited for it for ever.
-                return
             await asyncio.sleep(delay)
             delay = min(delay * 2, maximum)
 
