@@ -38,7 +38,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import find_peaks
 
 from sparring.server.motion import joint_map, kinematics, quat, units
 from sparring.server.motion.joint_map import SIDES, JointMap
@@ -121,6 +120,10 @@ def departures(positions: Array, jm: JointMap, dt_s: float) -> tuple[Array, Arra
 def strike_frames(distance: Array, dt_s: float, min_prominence: float) -> NDArray[np.int64]:
     """Frames of the extension peaks of ``distance`` (``(F,)``), in time order: those at
     least ``min_prominence`` and half the best peak's prominence."""
+    # Imported here: scipy.signal costs 0.5-0.7 s, which `sparring serve` would otherwise
+    # pay before it can reject a bad flag (only annotating a capture needs it).
+    from scipy.signal import find_peaks
+
     gap = max(1, round(MIN_STRIKE_GAP_S / dt_s))
     peaks, props = find_peaks(distance, prominence=min_prominence, distance=gap)
     if not len(peaks):
