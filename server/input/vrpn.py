@@ -105,6 +105,7 @@ class VrpnTrackerClient:
         self.connect_failures = 0
         a = self.address
         self.stats = SourceStats(f"vrpn {a.device}@{a.host}:{a.port}", "tcp")
+        self._warned = False  # this outage was reported (once, at warning level)
 
     async def start(self) -> None:
         """Start connecting (returns at once; the task reconnects until stop())."""
@@ -115,7 +116,12 @@ class VrpnTrackerClient:
         """Close the connection and end the task; safe to call twice."""
         task, self._task = self._task, None
         if task is not None:
-            task.cancel()
+            # Python 3.11's wait_for drops a cancellation that meets a connect or a read
+            # ending at the same moment; the client then went on (retrying, or reading a
+            # live stream) and the server's shutdown waited for it for ever.
+            while not task.done():
+                task.cancel()
+                await asyncio.wait([task], timeout=0.1)
             with contextlib.suppress(asyncio.CancelledError):
                 await task
         self.connected.clear()
@@ -139,7 +145,7 @@ class VrpnTrackerClient:
             )
         except (OSError, TimeoutError) as exc:
             self.connect_failures += 1
-            log.debug("VRPN connect to %s:%d failed: %s", host, port, exc)
+            self._unreachable(exc)
             return False
         handshook = False
         try:
@@ -148,7 +154,8 @@ class VrpnTrackerClient:
             self.sessions += 1
             self.connected.set()
             self.stats.connected = True
-            log.info("VRPN connected to %s@%s:%d", self.address.device, host, port)
+            self._warned = False
+            log.info("VRPN %s connected", self._name())
             await self._read_messages(reader)
         except _SessionEndError as closed:
             if closed.reason is not None:
@@ -161,6 +168,23 @@ class VrpnTrackerClient:
             with contextlib.suppress(Exception):
                 await writer.wait_closed()
         return handshook
+
+    def _name(self) -> str:
+        a = self.address
+        return f"{a.device}@tcp://{a.host}:{a.port}"
+
+    def _unreachable(self, exc: BaseException) -> None:
+        """Once per outage at warning level (the default shows it); each retry at debug."""
+        why = str(exc) or f"no answer within {self._timeouts[0]:g} s"
+        if self._warned:
+            log.debug("VRPN %s still unreachable: %s", self._name(), why)
+            return
+        self._warned = True
+        initial, maximum = self._backoff
+        log.warning(
+            "VRPN %s unreachable: %s; retrying every %g to %g s",
+            self._name(), why, initial, maximum,
+        )  # fmt: skip
 
     async def _read(
         self, reader: asyncio.StreamReader, n: int, timeout: float | None, boundary: bool = False
