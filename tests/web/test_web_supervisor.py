@@ -58,11 +58,6 @@ def test_left_kick_key_starts_a_strike_seen_as_another_pose(
     before = body_mask(screenshot(viewer, "kick-before"))
     guard_feet = _feet(viewer)
     viewer.evaluate("window.sparring.resume()")
-    _order_until_accepted(panel, "a", "kick-left")
-    viewer.wait_for_function(
-        "window.sparring.events.some(e => e.kind === 'strike_started' && e.order === 'kick-left')",
-        timeout=10_000,
-    )
 
     def frozen_with_the_foot_up() -> tuple[float, float] | None:
         # Software rendering draws a few frames a second: freeze one, then look at it.
@@ -73,7 +68,24 @@ def test_left_kick_key_starts_a_strike_seen_as_another_pose(
         viewer.evaluate("window.sparring.resume()")
         return None
 
-    wait_until(frozen_with_the_foot_up, 5, "a drawn frame with the left foot up")
+    # A loaded software renderer can draw no frame in the kick's half second with the foot
+    # up: then the next kick is watched (the pose looked for is the same).
+    started = "e => e.kind === 'strike_started' && e.order === 'kick-left'"
+    ended = "window.sparring.events.filter(e => e.kind === 'strike_ended').length"
+    for attempt in range(3):
+        seen = viewer.evaluate(f"window.sparring.events.filter({started}).length")
+        _order_until_accepted(panel, "a", "kick-left")
+        viewer.wait_for_function(
+            f"window.sparring.events.filter({started}).length > {seen}", timeout=10_000
+        )
+        ends = viewer.evaluate(ended)
+
+        def up_or_over(ends: int = ends) -> object:
+            return frozen_with_the_foot_up() or (viewer.evaluate(f"{ended} > {ends}") and "over")
+
+        if wait_until(up_or_over, 10, "the kick's end") != "over":
+            break
+        assert attempt < 2, "no drawn frame showed the left foot up in three kicks"
     during = body_mask(screenshot(viewer, "kick-left-during"))
     overlap = (before & during).sum() / max((before | during).sum(), 1)
     assert overlap < 0.75, f"the kicking body looks too much like the guard ({overlap:.2f} overlap)"
