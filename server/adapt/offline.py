@@ -127,11 +127,12 @@ def run(
     support = pipeline.support_side(order, planted, start, contact, clip.support)
     _, begin = blend.sync(np.ones((LEAD_FRAMES, 2), bool), 0, planted, support, start)
     begin = start if begin < 0 or begin >= contact else begin
-    rep = rp.encode(clip.gpos_m[begin:], clip.grot[begin:], clip.body)
+    end = pipeline.strike_end(len(clip.gpos_m), begin, contact, clip.frame_time_s)
+    rep = rp.encode(clip.gpos_m[begin:end], clip.grot[begin:end], clip.body)
     body = bd.body_of(character.skeleton)
     t0 = time.perf_counter()  # the offline driver times the adaptation for its report
     s = pipeline.adapt(
-        rep, planted[begin:], body, order, target_m, contact - begin, start_feet, support
+        rep, planted[begin:end], body, order, target_m, contact - begin, start_feet, support
     )
     adapt_s = time.perf_counter() - t0
     dt = clip.frame_time_s

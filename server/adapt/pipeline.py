@@ -66,6 +66,19 @@ def window(order: str, planted: NDArray[np.bool_], contact: int) -> tuple[int, i
     return start, min(max(landing - ft.RAMP_FRAMES, contact + 1), max(landing, contact))
 
 
+#: What of a clip plays after its contact: at least this long (s), or twice the strike's
+#: approach, whichever is longer; the guard takes over after it. A take holding several
+#: strikes (Bandai's punch takes run 5 s of shuffling combinations) ends with the strike
+#: it was chosen for instead of playing the rest.
+RECOVERY_MIN_S = 0.6
+
+
+def strike_end(n_frames: int, begin: int, contact: int, dt_s: float) -> int:
+    """End (exclusive) of the frames a strike plays from a clip started at ``begin``."""
+    after = max(round(RECOVERY_MIN_S / dt_s), 2 * (contact - begin))
+    return min(n_frames, contact + after + 1)
+
+
 def plan_feet(
     rep: Rep, body: Body, planted: NDArray[np.bool_], start_feet_m: Array | None = None
 ) -> dc.FootTargets:

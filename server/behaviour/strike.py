@@ -172,11 +172,12 @@ class Planner:
         # The blend from the current pose needs time before contact: start earlier if need be.
         lead = round(MIN_LEAD_S / clip.frame_time_s)
         begin = max(0, min(begin, contact - lead))
-        rep = rp.encode(clip.gpos_m[begin:], clip.grot[begin:], clip.body)
+        end = pipeline.strike_end(len(clip.gpos_m), begin, contact, clip.frame_time_s)
+        rep = rp.encode(clip.gpos_m[begin:end], clip.grot[begin:end], clip.body)
         skel = character.skeleton
         s = pipeline.adapt(
             rep,
-            planted[begin:],
+            planted[begin:end],
             self._body(character),
             order,
             target,

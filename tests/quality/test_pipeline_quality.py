@@ -160,14 +160,14 @@ FAILING: dict[tuple[str, str], str] = {
     ("accad", "support_skating"): "12.9 cm, giant kick-right Male2_G15_RoundhouseBodyRight, "
     "30/72: the pipeline holds the support foot over d(t)'s window while the capture pivots "
     "or steps on it",
-    ("accad", "contact_skating"): "11.1 cm, longlegs punch-right Male2_E4_CrossRight, 69/72: "
-    "the capture's own foot travel after the solved window",
+    ("accad", "contact_skating"): "9.1 cm, kid punch-left Male2_E16_BodyJabLeft, 69/72: the "
+    "capture's own foot travel after the solved window",
     ("accad", "joint_speed"): "16.5 m/s, giant kick-left Male2_G8_RoundhouseLeft, 3/72",
-    ("accad", "flips"): "5 elbow flips, giant punch-left Male2_E7_UppercutLeft, 13/72",
+    ("accad", "flips"): "5 elbow flips, giant punch-left Male2_E7_UppercutLeft, 14/72",
     ("bandai", "support_skating"): "2.1 cm, lanky punch-right punch_normal_002, 9/72: the "
-    "multi-punch take plays to its end (5 s of shuffling steps)",
-    ("bandai", "flips"): "11 elbows swinging > 90 degrees round their limb line in a frame, "
-    "kid punch-left punch_normal_002~mirror, 54/72",
+    "support foot shuffles under the pinned plant during the punch",
+    ("bandai", "flips"): "4 elbows swinging > 90 degrees round their limb line in a frame, "
+    "kid punch-right punch_normal_002, 54/72",
 }
 
 
