@@ -7,6 +7,7 @@ import asyncio
 import contextlib
 import json
 import logging
+import sys
 from typing import TYPE_CHECKING
 
 from sparring.server import config, record, startup, stopping
@@ -128,16 +129,23 @@ def _run_latency(args: argparse.Namespace) -> int:
 def _configure_replay(p: argparse.ArgumentParser) -> None:
     p.add_argument("log", help="a session log (JSON lines) written by sparring serve")
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--bvh", metavar="OUT_DIR", help="write what each fighter played as BVH files")
 
 
 def _run_replay(args: argparse.Namespace) -> int:
+    from sparring.server.export import Recorder
     from sparring.server.replay_session import replay
 
     library = builtin_library()
     header = next(iter(record.read(args.log)))
     cfg = config.load(None, {**header["config"], "record_dir": ""}, environ={})
     planner = make_planner(cfg)
-    outcome = replay(args.log, library, characters.library(), planner)
+    recorder = Recorder() if args.bvh else None
+    on_tick = recorder.add if recorder is not None else None
+    outcome = replay(args.log, library, characters.library(), planner, on_tick)
+    if recorder is not None:
+        for path in recorder.write(args.bvh, cfg.rate_hz):
+            print(f"wrote {path}", file=sys.stderr)
     if args.json:
         print(json.dumps(outcome.to_dict(), indent=2))
     else:

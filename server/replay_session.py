@@ -73,7 +73,10 @@ def _gate(records: list[dict[str, Any]]) -> Callable[[str, int, float], bool]:
     return lambda kind, fid, now: (kind, fid, now) in starts
 
 
-def _feed(world: World, rec: dict[str, Any], out: Outcome) -> None:
+OnTick = Callable[[World, float, int], None]
+
+
+def _feed(world: World, rec: dict[str, Any], out: Outcome, on_tick: OnTick | None) -> None:
     k, t = rec["k"], rec["t"]
     if k == "head":
         world.offer_sample(
@@ -97,7 +100,10 @@ def _feed(world: World, rec: dict[str, Any], out: Outcome) -> None:
     elif k == "character":
         world.set_character(rec["value"], t, rec["fighter"])
     elif k == "tick":
-        for e in world.tick(t).events:
+        ticked = world.tick(t)
+        if on_tick is not None:
+            on_tick(world, t, ticked.frame.frame_id)
+        for e in ticked.events:
             if e.kind == "contact":
                 out.replayed.append(Strike(e.order, e.extra.get("clip"), e.error_m, e.t_s))
     elif k == "event" and rec["kind"] == "contact":
@@ -105,9 +111,14 @@ def _feed(world: World, rec: dict[str, Any], out: Outcome) -> None:
 
 
 def replay(
-    path: str | Path, library: ClipLibrary, characters: dict[str, Character], planner: Planner
+    path: str | Path,
+    library: ClipLibrary,
+    characters: dict[str, Character],
+    planner: Planner,
+    on_tick: OnTick | None = None,
 ) -> Outcome:
-    """Re-run the session in ``path``; the strikes logged and the strikes recomputed."""
+    """Re-run the session in ``path``; the strikes logged and the strikes recomputed.
+    ``on_tick(world, now_s, frame_id)`` after every tick (e.g. ``export.Recorder.add``)."""
     records = list(record.read(path))
     if not records:
         raise record.ParseError(f"{path}: empty log")
@@ -116,5 +127,5 @@ def replay(
     world.gate = _gate(records)
     out = Outcome()
     for rec in records[1:]:
-        _feed(world, rec, out)
+        _feed(world, rec, out, on_tick)
     return out

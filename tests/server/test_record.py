@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import json
 import os
 import signal
 import time
@@ -12,8 +13,8 @@ import httpx
 import pytest
 
 from sparring.bench.live import library, planner, running, subprocess_server
-from sparring.server import record
-from sparring.server.motion import characters
+from sparring.server import cli, record
+from sparring.server.motion import bvh, characters, kinematics
 from sparring.server.replay_session import replay
 
 from .test_serve_live import AUTH, HEAD, _hold_head_until_in_range, _keep_head
@@ -41,6 +42,24 @@ def test_a_recorded_session_replays_to_the_same_strikes(tmp_path: Path) -> None:
     assert len(outcome.logged) == 2, outcome.to_dict()
     assert [s.order for s in outcome.logged] == ["punch-left", "kick-right"]
     assert outcome.same, outcome.to_dict()
+    _exported_as_bvh(logs[0], tmp_path / "bvh")
+
+
+def _exported_as_bvh(log: Path, out: Path) -> None:
+    """``replay-session --bvh``: a file per stretch of one character, at the server's rate,
+    whose FK is what the world showed (checked against the side file's frame times)."""
+    assert cli.main(["replay-session", str(log), "--bvh", str(out)]) == 0
+    files = sorted(out.glob("fighter0-*.bvh"))
+    assert [f.stem.split("-", 2)[2] for f in files] == ["master", "lanky"]
+    for f in files:
+        side = json.loads(f.with_suffix(".json").read_text())
+        m = bvh.read(f)
+        assert m.frame_time_s == pytest.approx(1 / side["rate_hz"], rel=1e-6)
+        span_s = side["end_s"] - side["start_s"]
+        assert m.n_frames == pytest.approx(span_s * side["rate_hz"], abs=1)
+        assert m.skeleton.names == characters.library()[side["character"]].skeleton.names
+        feet = kinematics.positions(m)[:, m.skeleton.index("LeftToeBase"), 1]
+        assert feet.min() > -0.01 and side["first_frame_id"] < side["last_frame_id"]
 
 
 def test_a_torn_log_still_reads_and_a_bad_one_is_named(tmp_path: Path) -> None:
