@@ -60,6 +60,8 @@ def _smooth(u: float) -> float:
 class _Foot:
     spot: Pose | None = None  # the planted ball (m) and foot rotation, world
     offset: Pose | None = None  # spot minus the clip's foot when a release or settle began
+    left: Pose | None = None  # the spot a settling step left
+    landing: Pose | None = None  # where it comes down (fixed once carried across)
     moved_s: float = 0.0
     settling: bool = False
 
@@ -68,7 +70,7 @@ class _Foot:
         assert self.spot is not None
         rot = quat.mul(self.spot[1], quat.inv(free[1]))
         self.offset, self.moved_s, self.settling = (self.spot[0] - free[0], rot), now_s, settling
-        self.spot = None
+        self.left, self.spot, self.landing = self.spot, None, None
 
     def target(self, free: Pose, now_s: float) -> Pose:
         """Ball and foot rotation this tick, given where the clip has them (``free``)."""
@@ -77,9 +79,16 @@ class _Foot:
             return self.spot
         u = (now_s - self.moved_s) / (SETTLE_S if self.settling else RELEASE_S)
         s = _smooth(u)
-        pos = free[0] + (1.0 - s) * self.offset[0]
-        if self.settling:
+        if self.settling and self.left is not None:  # a step: from the spot to the stance
+            # lifted first, carried across in the middle three fifths, set down last
+            across = _smooth((u - 0.2) / 0.6)
+            if u >= 0.8 and self.landing is None:
+                self.landing = (free[0].copy(), free[1].copy())
+            to = self.landing or free
+            pos = self.left[0] + across * (to[0] - self.left[0])
             pos[1] += SETTLE_LIFT_M * np.sin(np.pi * min(max(u, 0.0), 1.0))
+            return pos, quat.slerp(self.left[1], to[1], np.asarray(across))
+        pos = free[0] + (1.0 - s) * self.offset[0]
         rot = quat.slerp(self.offset[1], quat.identity(), np.asarray(s))
         return pos, quat.mul(rot, free[1])
 
@@ -120,7 +129,8 @@ class Footing:
         if f.settling:
             if now_s - f.moved_s < SETTLE_S:
                 return True
-            f.spot, f.offset, f.settling = (free[0].copy(), free[1].copy()), None, False
+            landed = f.landing or (free[0].copy(), free[1].copy())
+            f.spot, f.offset, f.settling = landed, None, False
         if planted:
             if f.spot is None and (f.offset is None or f.settling):
                 f.spot, f.offset = (free[0].copy(), free[1].copy()), None

@@ -25,6 +25,10 @@ from sparring.server.motion.characters import Character
 from sparring.server.motion.motion import Motion
 
 FADE_S = 0.2  # cross-fade between clips
+#: In the guard the fighter turns in place towards the user, at most this fast; its planted
+#: feet stay put (footing) and step round into the stance once turned too far for it.
+TURN_RAD_S = np.deg2rad(60.0)
+TURN_DEADBAND_RAD = np.deg2rad(3.0)
 CHARACTER_FADE_S = 0.35  # cross-fade when the body changes
 
 
@@ -86,6 +90,7 @@ class Fighter:
         self._last_pose: sampling.Pose | None = None
         self._shown: tuple[float, sampling.Pose] | None = None  # the pose of the last now_s
         self.footing = footing.Footing()
+        self._turned_s = now_s
         self._contacts: dict[int, tuple[Motion, NDArray[np.bool_]]] = {}
         self.playing = self._start("guard", now_s, self.yaw_rad, fade=False)
 
@@ -161,6 +166,19 @@ class Fighter:
             self.state = State.MOVING
         else:
             self.state = State.GUARD
+            self._turn_in_place(now_s, head.pos_m)
+
+    def _turn_in_place(self, now_s: float, head_m: NDArray[np.float64]) -> None:
+        """Face the user a little more this tick (the guard turns about the fighter's root)."""
+        dt_s = min(max(now_s - self._turned_s, 0.0), 1.0 / 30.0)  # no jump after a step
+        self._turned_s = now_s
+        err = locomotion.wrap_rad(locomotion.heading_to(self.root_m, head_m) - self.yaw_rad)
+        if abs(err) <= TURN_DEADBAND_RAD:
+            return
+        step = float(np.clip(err, -TURN_RAD_S * dt_s, TURN_RAD_S * dt_s))
+        self.yaw_rad = locomotion.wrap_rad(self.yaw_rad + step)
+        self.playing.yaw0_rad = self.playing.yaw1_rad = self.yaw_rad
+        self._shown = None
 
     def place(self, root_m: NDArray[np.float64], yaw_rad: float, now_s: float) -> None:
         """Stand somewhere else at once (only before the fighter is seen to move)."""

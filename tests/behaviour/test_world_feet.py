@@ -12,6 +12,8 @@ import pytest
 from sparring.bench.live import library, planner
 from sparring.clients.tracker_replay import synthetic
 from sparring.server import config
+from sparring.server.behaviour import locomotion
+from sparring.server.behaviour.fighter import State
 from sparring.server.behaviour.planning import run_now
 from sparring.server.behaviour.world import World
 from sparring.server.input.samples import PoseSample
@@ -28,14 +30,15 @@ ROOT_SPEED_MAX_M_S = 4.0  # issue 11 (the kicks' pelvis turn snapped at 5.2-5.7 
 
 
 @functools.cache
-def session(name: str) -> tuple[Motion, np.ndarray]:
+def session(name: str) -> tuple[Motion, np.ndarray, np.ndarray]:
     """The fighter's streamed poses while the synthetic user walks and circles, with an
     order every 2.5 s: the whole session as one motion at the tick rate, and ``(F, 2)``
-    whether the playing clip had each foot planted."""
+    whether the playing clip had each foot planted, and per tick the angle between the
+    fighter's facing and the user (NaN while striking)."""
     cfg = config.load(None, {"record_dir": "", "fighters": [{"id": 0, "character": name}]},
                       environ={})  # fmt: skip
     world = World(cfg, library(), characters.library(), functools.partial(run_now, planner()), 0.0)
-    fighter, roots, lrots, planted = world.fighters[0], [], [], []
+    fighter, roots, lrots, planted, off = world.fighters[0], [], [], [], []
     for k in range(int(SECONDS / DT)):
         t = k * DT
         world.offer_sample(PoseSample("head", t, np.asarray(synthetic.head_pose(t)[0]), Q, "osc"))
@@ -46,8 +49,12 @@ def session(name: str) -> tuple[Motion, np.ndarray]:
         roots.append(root)
         lrots.append(lrot)
         planted.append(fighter.planted(t))
+        head = np.asarray(synthetic.head_pose(t)[0])
+        err = locomotion.wrap_rad(locomotion.heading_to(fighter.root_m, head) - fighter.yaw_rad)
+        off.append(np.nan if fighter.state in (State.STRIKING, State.RETRACTING) else abs(err))
     skel = fighter.character.skeleton
-    return Motion.from_root(skel, np.array(roots), np.array(lrots), DT), np.array(planted)
+    motion = Motion.from_root(skel, np.array(roots), np.array(lrots), DT)
+    return motion, np.array(planted), np.array(off)
 
 
 def played(name: str) -> Motion:
@@ -62,7 +69,7 @@ def test_a_foot_the_clip_plants_does_not_move(name: str) -> None:
     """While a clip has a foot planted (after the first frame of the plant), its ball stays
     on its spot: through cross-fades, turning steps and the blends into and out of strikes.
     Settling steps (guard, out of stance) are the one exception, and they lift the foot."""
-    motion, planted = session(name)
+    motion, planted, _ = session(name)
     balls = kinematics.positions(motion)[:, legs.leg_joints(motion.skeleton)[:, 3]]
     held = planted[1:] & planted[:-1]
     step = np.linalg.norm(np.diff(balls[..., [0, 2]], axis=0), axis=-1)  # on the floor
@@ -95,3 +102,14 @@ def test_the_body_stays_a_body(name: str) -> None:
     assert q.root_speed_m_s <= ROOT_SPEED_MAX_M_S, q.root_speed_m_s
     assert q.bone_change_m < 1e-9
     assert q.n_flips == 0, q.flips
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_fighter_keeps_facing_a_user_who_circles(name: str) -> None:
+    """Turning in place in the guard (fighter.TURN_RAD_S) besides the turning steps: with an
+    order every 2.5 s, the user is within 20 degrees of the fighter's facing 0.45-0.67 of the
+    time it is not striking (0.20-0.35 when it turned only by stepping; the facing counted is
+    a step's start until it ends). Issue 12 asks 0.9: steps of any length are still to do."""
+    off = session(name)[2][int(3.0 / DT) :]  # after the first approach
+    off = off[~np.isnan(off)]
+    assert np.mean(off < np.deg2rad(20.0)) > 0.4
