@@ -109,7 +109,8 @@ class Footing:
         """The pose with its legs on the feet; ``planted`` ``(2,)`` from the clip;
         ``settle``: the clip is the guard, so feet out of its stance may step into it."""
         root, lrot = pose
-        free_m, free_q = legs.feet_now(skel, root, lrot)
+        fk = legs.forward(skel, root, lrot)
+        free_m, free_q = legs.feet_now(fk, skel)
         ball_m, foot_q = free_m.copy(), free_q.copy()
         weight = np.zeros(2)
         for side, foot in enumerate(self._feet):
@@ -120,8 +121,8 @@ class Footing:
         if not weight.any():
             return pose
         ankle_m = legs.ankle_for_ball(skel, ball_m, foot_q)
-        placed = legs.place(skel, root, lrot, ankle_m, foot_q, weight)
-        return root, legs.clear_toes(skel, root, placed)
+        placed = legs.place(skel, root, lrot, ankle_m, foot_q, weight, fk)
+        return root, legs.clear_toes(skel, root, placed, fk=legs.refresh_legs(skel, fk, placed))
 
     @staticmethod
     def _advance(f: _Foot, planted: bool, free: Pose, now_s: float, settle: bool) -> bool:

@@ -35,11 +35,30 @@ def leg_joints(skel: Skeleton) -> NDArray[np.int64]:
     return np.array([[skel.index(s + p) for p in parts] for s in SIDES], dtype=np.int64)
 
 
-def feet_now(skel: Skeleton, root_m: Array, lrot: Array) -> tuple[Array, Array]:
-    """``(2, 3)`` balls of the feet (m) and ``(2, 4)`` foot world rotations of one pose."""
-    grot, gpos = kinematics.forward(skel, lrot, _lpos(skel, root_m))
+FK = tuple[Array, Array]  # (grot (J, 4), gpos (J, 3)) of one pose
+
+
+def forward(skel: Skeleton, root_m: Array, lrot: Array) -> FK:
+    """World rotations and positions of one pose."""
+    return kinematics.forward(skel, lrot, _lpos(skel, root_m))
+
+
+def refresh_legs(skel: Skeleton, fk: FK, lrot: Array) -> FK:
+    """``fk`` of a pose redone for the legs only, after ``lrot`` changed nothing but the
+    legs (hip to toe tip, which have no other children): a few products, not a whole FK."""
+    grot, gpos = fk[0].copy(), fk[1].copy()
+    chain = np.column_stack((leg_joints(skel), [skel.index(s + "ToeTip") for s in SIDES]))
+    for j in chain.T:  # parents first, both sides at once
+        parent = skel.parents[j]
+        gpos[j] = gpos[parent] + quat.apply(grot[parent], skel.offsets_m[j])
+        grot[j] = quat.mul(grot[parent], lrot[j])
+    return grot, gpos
+
+
+def feet_now(fk: FK, skel: Skeleton) -> tuple[Array, Array]:
+    """``(2, 3)`` balls of the feet (m) and ``(2, 4)`` foot world rotations of a pose's FK."""
     legs = leg_joints(skel)
-    return gpos[legs[:, 3]], grot[legs[:, 2]]
+    return fk[1][legs[:, 3]], fk[0][legs[:, 2]]
 
 
 def ankle_for_ball(skel: Skeleton, ball_m: Array, foot_grot: Array) -> Array:
@@ -70,6 +89,7 @@ def place(
     ankle_m: Array,
     foot_grot: Array,
     weight: Array,
+    fk: FK | None = None,
 ) -> Array:
     """``lrot`` ``(J, 4)`` with both legs moved towards their feet.
 
@@ -77,6 +97,7 @@ def place(
         root_m: ``(3,)`` root position, metres; lrot: ``(J, 4)`` local rotations.
         ankle_m: ``(2, 3)`` ankle targets (left, right); foot_grot: ``(2, 4)``.
         weight: ``(2,)`` in [0, 1] per leg.
+        fk: the pose's ``forward``, if already computed.
 
     Returns:
         A new ``(J, 4)``; only the hip, knee and ankle rotations of each leg change, so
@@ -84,7 +105,7 @@ def place(
     """
     w = np.clip(np.asarray(weight, dtype=np.float64), 0.0, 1.0)
     legs = leg_joints(skel)
-    grot, gpos = kinematics.forward(skel, lrot, _lpos(skel, root_m))
+    grot, gpos = forward(skel, root_m, lrot) if fk is None else fk
     target = gpos[legs[:, 2]] + w[:, None] * (np.asarray(ankle_m) - gpos[legs[:, 2]])
     foot = quat.slerp(grot[legs[:, 2]], np.asarray(foot_grot), w)
     off = skel.offsets_m
@@ -109,14 +130,20 @@ def place(
     return out
 
 
-def clear_toes(skel: Skeleton, root_m: Array, lrot: Array, floor_m: float = 0.0) -> Array:
+def clear_toes(
+    skel: Skeleton, root_m: Array, lrot: Array, floor_m: float = 0.0, fk: FK | None = None
+) -> Array:
     """``lrot`` with each toe bent up at the ball just enough that its tip is not under the
-    floor (a foot held flat on a spot while the body turns can tip its toes into it)."""
+    floor (a foot held flat on a spot while the body turns can tip its toes into it);
+    ``fk``: the pose's ``forward``, if already computed."""
     tips = np.array([skel.index(s + "ToeTip") for s in SIDES])
     balls = leg_joints(skel)[:, 3]
     out = lrot
-    for _ in range(2):  # small-angle steps: two leave under a millimetre
-        grot, gpos = kinematics.forward(skel, out, _lpos(skel, root_m))
+    fk = forward(skel, root_m, lrot) if fk is None else fk
+    for k in range(2):  # small-angle steps: two leave under a millimetre
+        if k:
+            fk = refresh_legs(skel, fk, out)
+        grot, gpos = fk
         deficit = floor_m - gpos[tips, 1]
         if not np.any(deficit > 1e-4):
             return out

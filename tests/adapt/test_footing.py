@@ -21,7 +21,7 @@ def _pose(x_m: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _balls(pose: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-    return legs.feet_now(SKEL, *pose)[0]
+    return legs.feet_now(legs.forward(SKEL, *pose), SKEL)[0]
 
 
 def test_a_planted_foot_holds_while_the_body_slides_under_it() -> None:

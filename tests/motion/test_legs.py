@@ -60,3 +60,16 @@ def test_a_toe_under_the_floor_is_bent_up_to_it() -> None:
     assert -1e-3 < gpos[tip, 1] < 2e-3
     np.testing.assert_array_equal(np.delete(out, legs.leg_joints(SKEL)[:, 3], 0),
                                   np.delete(lrot, legs.leg_joints(SKEL)[:, 3], 0))  # fmt: skip
+
+
+def test_refreshing_the_legs_equals_a_whole_forward_pass() -> None:
+    lrot = _bent_pose()
+    fk = legs.forward(SKEL, ROOT, lrot)
+    moved = lrot.copy()
+    for side in legs.SIDES:
+        moved[SKEL.index(side + "Foot")] = quat.from_axis_angle(np.array([1.0, 0, 0]), 0.4)
+        moved[SKEL.index(side + "UpLeg")] = quat.from_axis_angle(np.array([0.0, 0, 1]), 0.2)
+    grot, gpos = legs.refresh_legs(SKEL, fk, moved)
+    want_rot, want_pos = legs.forward(SKEL, ROOT, moved)
+    np.testing.assert_allclose(gpos, want_pos, atol=1e-12)
+    np.testing.assert_allclose(grot, want_rot, atol=1e-12)
