@@ -96,6 +96,23 @@ class PlanningWorker:
             if process.is_alive():
                 process.kill()
                 process.join(STOP_S)
+        _forget_wakeup(self._executor)
+
+
+def _forget_wakeup(executor: Executor) -> None:
+    """Python 3.11's exit hook wakes every process pool's manager thread through a pipe that
+    a pool broken by our kill has already closed, and prints an EBADF traceback at exit
+    (fixed in 3.12): once the manager thread is done, take this pool off that list."""
+    thread = getattr(executor, "_executor_manager_thread", None)
+    if thread is not None:
+        thread.join(STOP_S)
+        if thread.is_alive():
+            return
+    from concurrent.futures import process as cf_process
+
+    wakeups = getattr(cf_process, "_threads_wakeups", None)
+    if isinstance(wakeups, dict) and thread is not None:
+        wakeups.pop(thread, None)
 
 
 def run_now(planner: Planner, request: PlanRequest) -> Future[StrikePlan]:

@@ -51,7 +51,7 @@ def test_fighter_follows_the_replayed_head(open_page: Any) -> None:
     page = open_page("/?view=side")
     wait_drawn(page)
     roots, heads, facing = [], [], []
-    for _ in range(12):
+    for _ in range(24):  # a median over two dozen draws: a slow renderer samples unevenly
         state = page.evaluate("({f: window.sparring.fighters[0], r: window.sparring.rendered})")
         roots.append(state["f"]["root_m"])
         heads.append(state["r"]["head_position_m"])
