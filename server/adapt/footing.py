@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sparring.server.adapt import feet
-from sparring.server.motion import kinematics, legs, quat
+from sparring.server.motion import humanoid, kinematics, legs, quat
 from sparring.server.motion.motion import Motion
 from sparring.server.motion.skeleton import Skeleton
 
@@ -35,6 +35,11 @@ SETTLE_M = 0.06
 SETTLE_RAD = np.radians(12.0)
 SETTLE_S = 0.28
 SETTLE_LIFT_M = 0.06
+# The toes lie flat or above: their tip joint sits mid-way up the toes, so a tip under the
+# toe base's standing height would put the skinned toes (server/body) into the floor.
+TOE_FLOOR_M = humanoid.TOE_BASE_HEIGHT_M
+BALL_FLOOR_M = humanoid.TOE_BASE_HEIGHT_M  # a planted ball's height: on the floor
+LAND_S = 0.08  # a foot planted above (or under) the floor reaches it in this time
 
 
 def contacts(motion: Motion) -> NDArray[np.bool_]:
@@ -64,10 +69,28 @@ class _Foot:
     landing: Pose | None = None  # where it comes down (fixed once carried across)
     moved_s: float = 0.0
     settling: bool = False
+    touched_m: float = humanoid.TOE_BASE_HEIGHT_M  # the ball's height when it was planted
+    planted_s: float = 0.0
+
+    def plant(self, at: Pose, now_s: float) -> None:
+        """Hold the foot from now on where it is; its ball eases down onto the floor (a
+        clip's plant is detected a little before its foot lands, and a foot held there
+        would hover through the whole guard)."""
+        self.spot, self.offset, self.settling = (at[0].copy(), at[1].copy()), None, False
+        self.touched_m, self.planted_s = float(at[0][1]), now_s
+
+    def held(self, now_s: float) -> Pose:
+        """The planted ball and foot rotation this tick."""
+        assert self.spot is not None
+        ball = self.spot[0].copy()
+        ball[1] = BALL_FLOOR_M + (self.touched_m - BALL_FLOOR_M) * (
+            1.0 - _smooth((now_s - self.planted_s) / LAND_S)
+        )
+        return ball, self.spot[1]
 
     def leave(self, free: Pose, now_s: float, settling: bool) -> None:
         """Start leaving the spot for where the clip has the foot (``free``)."""
-        assert self.spot is not None
+        self.spot = self.held(now_s)
         rot = quat.mul(self.spot[1], quat.inv(free[1]))
         self.offset, self.moved_s, self.settling = (self.spot[0] - free[0], rot), now_s, settling
         self.left, self.spot, self.landing = self.spot, None, None
@@ -75,8 +98,7 @@ class _Foot:
     def target(self, free: Pose, now_s: float) -> Pose:
         """Ball and foot rotation this tick, given where the clip has them (``free``)."""
         if self.offset is None:
-            assert self.spot is not None
-            return self.spot
+            return self.held(now_s)
         u = (now_s - self.moved_s) / (SETTLE_S if self.settling else RELEASE_S)
         s = _smooth(u)
         if self.settling and self.left is not None:  # a step: from the spot to the stance
@@ -103,9 +125,7 @@ class Footing:
         """Forget the spots (the fighter was placed elsewhere)."""
         self._feet = (_Foot(), _Foot())
 
-    def apply(
-        self, skel: Skeleton, pose: Pose, planted: Array, now_s: float, settle: bool
-    ) -> Pose:
+    def apply(self, skel: Skeleton, pose: Pose, planted: Array, now_s: float, settle: bool) -> Pose:
         """The pose with its legs on the feet; ``planted`` ``(2,)`` from the clip;
         ``settle``: the clip is the guard, so feet out of its stance may step into it."""
         root, lrot = pose
@@ -119,10 +139,11 @@ class Footing:
             if self._advance(foot, bool(planted[side]), free, now_s, may_settle):
                 (ball_m[side], foot_q[side]), weight[side] = foot.target(free, now_s), 1.0
         if not weight.any():
-            return pose
+            return root, legs.clear_toes(skel, root, lrot, TOE_FLOOR_M, fk=fk)
         ankle_m = legs.ankle_for_ball(skel, ball_m, foot_q)
         placed = legs.place(skel, root, lrot, ankle_m, foot_q, weight, fk)
-        return root, legs.clear_toes(skel, root, placed, fk=legs.refresh_legs(skel, fk, placed))
+        fk = legs.refresh_legs(skel, fk, placed)
+        return root, legs.clear_toes(skel, root, placed, TOE_FLOOR_M, fk=fk)
 
     @staticmethod
     def _advance(f: _Foot, planted: bool, free: Pose, now_s: float, settle: bool) -> bool:
@@ -130,13 +151,12 @@ class Footing:
         if f.settling:
             if now_s - f.moved_s < SETTLE_S:
                 return True
-            landed = f.landing or (free[0].copy(), free[1].copy())
-            f.spot, f.offset, f.settling = landed, None, False
+            f.plant(f.landing or free, now_s)
         if planted:
             if f.spot is None and (f.offset is None or f.settling):
-                f.spot, f.offset = (free[0].copy(), free[1].copy()), None
+                f.plant(free, now_s)
             elif f.spot is None:  # landing while still leaving: land where the foot is now
-                f.spot, f.offset = f.target(free, now_s), None
+                f.plant(f.target(free, now_s), now_s)
             elif settle and _out_of_stance(f.spot, free):
                 f.leave(free, now_s, settling=True)
             return True

@@ -4,6 +4,7 @@ and steps back into the guard's stance."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from sparring.server.adapt import footing
 from sparring.server.motion import characters, legs, quat
@@ -12,16 +13,32 @@ SKEL = characters.library()["master"].skeleton
 DT = 1 / 60
 
 
-def _pose(x_m: float) -> tuple[np.ndarray, np.ndarray]:
+def _pose(x_m: float, above_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Knees bent, the balls ``above_m`` over their standing height."""
     lrot = quat.identity((SKEL.n_joints,))
     for side in legs.SIDES:
         lrot[SKEL.index(side + "UpLeg")] = quat.from_axis_angle(np.array([1.0, 0, 0]), -0.3)
         lrot[SKEL.index(side + "Leg")] = quat.from_axis_angle(np.array([1.0, 0, 0]), 0.6)
-    return np.array([x_m, 0.93, 0.0]), lrot
+    low = _balls((np.array([0.0, 1.0, 0.0]), lrot))[0, 1]
+    return np.array([x_m, 1.0 + footing.BALL_FLOOR_M - low + above_m, 0.0]), lrot
 
 
 def _balls(pose: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     return legs.feet_now(legs.forward(SKEL, *pose), SKEL)[0]
+
+
+def test_a_foot_planted_over_the_floor_comes_down_onto_it_where_it_is() -> None:
+    """A clip's plant is detected as its foot comes down: held there, it would hover."""
+    f, both = footing.Footing(), np.array([True, True])
+    start = _balls(f.apply(SKEL, _pose(0.0, 0.015), both, 0.0, False))
+    heights = []
+    for k in range(1, int(footing.LAND_S / DT) + 3):
+        held = _balls(f.apply(SKEL, _pose(0.0, 0.015), both, k * DT, False))
+        np.testing.assert_allclose(held[:, [0, 2]], start[:, [0, 2]], atol=1e-9)
+        heights.append(held[0, 1])
+    assert heights[-1] == pytest.approx(footing.BALL_FLOOR_M, abs=1e-6)
+    steps = -np.diff([start[0, 1], *heights])
+    assert np.all(steps >= -1e-9) and steps.max() < 0.01  # down, never a jump
 
 
 def test_a_planted_foot_holds_while_the_body_slides_under_it() -> None:

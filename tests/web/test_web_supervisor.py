@@ -70,14 +70,13 @@ def test_left_kick_key_starts_a_strike_seen_as_another_pose(
 
     # A loaded software renderer can draw no frame in the kick's half second with the foot
     # up: then the next kick is watched (the pose looked for is the same).
-    started = "e => e.kind === 'strike_started' && e.order === 'kick-left'"
-    ended = "window.sparring.events.filter(e => e.kind === 'strike_ended').length"
+    # Counted over the session: the page's event list keeps only the last 100.
+    started = "window.sparring.count('strike_started')"
+    ended = "window.sparring.count('strike_ended')"
     for attempt in range(3):
-        seen = viewer.evaluate(f"window.sparring.events.filter({started}).length")
+        seen = viewer.evaluate(started)
         _order_until_accepted(panel, "a", "kick-left")
-        viewer.wait_for_function(
-            f"window.sparring.events.filter({started}).length > {seen}", timeout=10_000
-        )
+        viewer.wait_for_function(f"{started} > {seen}", timeout=10_000)
         ends = viewer.evaluate(ended)
 
         def up_or_over(ends: int = ends) -> object:

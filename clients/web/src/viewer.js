@@ -72,6 +72,7 @@ class Viewer {
     this.history = new FrameHistory();
     this.rendered = { frame_id: null, server_time_s: null, epoch_s: null, count: 0 };
     this.events = [];
+    this.eventCounts = {}; // by kind, over the whole session (the list keeps the last 100)
     this.connection = new StreamConnection(streamUrl(location), {
       onHello: () => this.reset(),
       onFrame: (frame, arrival_s) => { this.clock.observe(frame.server_time_s, arrival_s); this.history.push(frame); },
@@ -110,6 +111,7 @@ class Viewer {
   event(event) {
     this.events.push(event);
     if (this.events.length > 100) this.events.shift();
+    this.eventCounts[event.kind] = (this.eventCounts[event.kind] ?? 0) + 1;
     if (event.kind === 'strike_started' || event.kind === 'contact') {
       $('toast').textContent = event.kind === 'contact'
         ? `${event.order}: ${event.hit === false ? 'dodged' : 'contact'} (${(event.error_m * 100).toFixed(1)} cm from the target)`
@@ -157,6 +159,8 @@ function debugApi(viewer) {
     get rendered() { return viewer.rendered; },
     get connection() { return viewer.connectionState; },
     get events() { return viewer.events; },
+    /** Events received per kind since the page opened (events keeps only the last 100). */
+    count(kind) { return viewer.eventCounts[kind] ?? 0; },
     get fighters() {
       return [...viewer.bodies.values()].map((b) => {
         const box = b.bounds();
