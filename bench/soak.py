@@ -144,6 +144,7 @@ class Tally:
     rss: list[tuple[float, float]] = field(default_factory=list)
     health: list[dict[str, Any]] = field(default_factory=list)
     health_missed: int = 0  # health requests that timed out during the load
+    loaded: dict[str, Any] | None = None  # the health over the loaded window, before closing
 
     def count_frame(self, index: int, data: bytes) -> None:
         """One frame received by viewer ``index``; its id (header bytes 8-11) is kept."""
@@ -244,6 +245,13 @@ async def _watch(live: Remote, stop: asyncio.Event, tally: Tally, t0: float) -> 
             await asyncio.sleep(1.0)
 
 
+async def _health_now(live: Remote, window_s: float) -> dict[str, Any]:
+    url = f"http://127.0.0.1:{live.http_port}"
+    async with httpx.AsyncClient(base_url=url, timeout=10) as http:
+        got: dict[str, Any] = (await http.get("/api/health", params={"window_s": window_s})).json()
+        return got
+
+
 async def _load(live: Remote, load: Load) -> Tally:
     tally = Tally()
     stop = asyncio.Event()
@@ -258,6 +266,7 @@ async def _load(live: Remote, load: Load) -> Tally:
     if load.order_period_s > 0:
         tasks.append(asyncio.create_task(_orders(live, load, stop, tally)))
     await asyncio.sleep(load.seconds)
+    tally.loaded = await _health_now(live, load.seconds)  # before 100s of viewers close at once
     stop.set()
     await asyncio.gather(*tasks)
     return tally
@@ -279,6 +288,18 @@ def _flood_counts(proc: subprocess.Popen[str]) -> tuple[int, int]:
     return int(valid), int(junk)
 
 
+def _wait_warm(http: httpx.Client, timeout_s: float = 120.0) -> float:
+    """Seconds until the server's planner and bodies are ready: the idle phase and the load
+    measure the running server, not its start-up's last builds."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout_s:
+        h = http.get("/api/health").json()
+        if h["planner_ready"] and h["bodies_ready"]:
+            return time.monotonic() - t0
+        time.sleep(0.2)
+    raise RuntimeError(f"the server was not warm after {timeout_s:.0f} s")
+
+
 def measure(load: Load) -> dict[str, Any]:
     """Run the soak; the raw figures (see ``report`` for the summary)."""
     from sparring.bench.live import (
@@ -289,6 +310,7 @@ def measure(load: Load) -> dict[str, Any]:
     with subprocess_server(*flags, token=TOKEN) as live:
         base_url = f"http://127.0.0.1:{live.http_port}"
         with httpx.Client(base_url=base_url, timeout=10) as http:
+            warm_s = _wait_warm(http)
             time.sleep(load.idle_s)
             idle = http.get("/api/health", params={"window_s": load.idle_s}).json()
             drops_before = udp_drops(live.osc_port)
@@ -306,6 +328,7 @@ def measure(load: Load) -> dict[str, Any]:
         "tally": tally,
         "flood": {"valid": valid, "junk": junk, "kernel_drops": drops},
         "alive": alive,
+        "warm_up_s": warm_s,
     }
 
 
@@ -353,22 +376,32 @@ def _memory_report(rss: list[tuple[float, float]], warmup_s: float) -> dict[str,
 def _tick_report(
     load: Load, idle: dict[str, Any], final: dict[str, Any], tally: Tally, base: np.ndarray
 ) -> dict[str, Any]:
-    p50, p99 = final["tick_late_p50_ms"], final["tick_late_p99_ms"]
+    loaded = tally.loaded or final
+    p50, p99 = loaded["tick_late_p50_ms"], loaded["tick_late_p99_ms"]
     idle_p99 = idle["tick_late_p99_ms"]
     target_p99 = soak_ticks.targets(load.viewers)["p99"] or TICK_P99_TARGET_MS
     return {
-        "source": "the server's own tick deadlines (GET /api/health) over the loaded window",
+        "source": "the server's own tick deadlines (GET /api/health) over the loaded window "
+        "(after the viewers' warm-up, before they close)",
         "p50_ms": p50,
         "p99_ms": p99,
-        "max_ms": final.get("tick_late_max_ms"),
+        "max_ms": loaded.get("tick_late_max_ms"),
+        "max_ms_connecting": tally.health[0]["tick_late_max_ms"] if tally.health else None,
+        "max_ms_with_the_closing": final.get("tick_late_max_ms"),
         "target_p99_ms": target_p99,
         "meets_target": p99 <= target_p99,
-        **soak_ticks.lateness_checks(load.viewers, final, base),
+        **soak_ticks.lateness_checks(load.viewers, loaded, base),
         "idle_p50_ms": idle["tick_late_p50_ms"],
         "idle_p99_ms": idle_p99,
         "ratio_p99_to_idle": p99 / idle_p99 if idle_p99 else None,
         "ratio_p50_to_baseline": (p50 / 1e3) / float(np.median(base)),
         "p99_ms_per_5s_window": [h["tick_late_p99_ms"] for h in tally.health],
+        "max_ms_per_5s_window": [h["tick_late_max_ms"] for h in tally.health],
+        "compute_ms": {k: loaded.get(f"tick_cost_{k}_ms") for k in ("p50", "p99", "max")},
+        "extra_ticks": loaded.get("extra_ticks"),
+        "extra_compute_ms": {
+            k: loaded.get(f"extra_tick_cost_{k}_ms") for k in ("p50", "p99", "max")
+        },
         "machine_load_1min_per_window": [round(h["load_1min"], 2) for h in tally.health],
     }
 
@@ -419,6 +452,7 @@ def report(load: Load, got: dict[str, Any], base: np.ndarray) -> dict[str, Any]:
         "load": load.__dict__,
         "baseline": stats.summary(base, "us"),
         "server_alive": got["alive"],
+        "warm_up_s": got["warm_up_s"],  # start to planner and bodies ready, not measured
         "health_requests_missed": tally.health_missed,  # timed out (10 s) during the load
         "tick_lateness": _tick_report(load, got["idle"], got["final"], tally, base),
         "gc": soak_ticks.gc_report(got["idle"], got["final"]),

@@ -81,14 +81,24 @@ def frames_report(load: Load, tally: Tally) -> dict[str, Any]:
     }
 
 
+def _ms(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.2f} ms"
+
+
 def table_lines(r: dict[str, Any]) -> list[str]:
     g, f, t = r["gc"], r["frames"], r["tick_lateness"]
     per_gen = ", ".join(
         f"gen{i} {x['count']} (max {x['max_ms']:.1f} ms)" for i, x in enumerate(g["generations"])
     )
     skipped = f["skipped_fraction"]
+    cost, extra = t["compute_ms"], t["extra_compute_ms"]
     return [
-        f"tick max       {t['max_ms']:.3f} ms (target {t['target_max_ms']} ms); ratio to "
+        f"tick compute   p50 {_ms(cost['p50'])}, p99 {_ms(cost['p99'])}, max {_ms(cost['max'])}; "
+        f"{t['extra_ticks']} extra ticks (plans, contacts): p50 {_ms(extra['p50'])}, "
+        f"max {_ms(extra['max'])}",
+        f"tick max       {t['max_ms']:.3f} ms (target {t['target_max_ms']} ms; "
+        f"{_ms(t['max_ms_connecting'])} while the viewers connect, "
+        f"{_ms(t['max_ms_with_the_closing'])} with their closing); ratio to "
         f"baseline p50 {t['ratio_p50_to_baseline']:.2f}, p99 {t['ratio_p99_to_baseline']:.2f}, "
         f"max {t['ratio_max_to_baseline']:.2f}",
         f"collections    {g['count']}, {g['in_tick']} inside a tick, {g['delayed_tick']} past a "

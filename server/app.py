@@ -13,6 +13,7 @@ import asyncio
 import contextlib
 import logging
 import secrets
+import sys
 import time
 import warnings
 from collections import deque
@@ -43,6 +44,7 @@ from sparring.server.input.sources import SourceStats
 from sparring.server.input.vrpn import VrpnTrackerClient
 from sparring.server.motion.characters import Character
 from sparring.server.output.api import create_app
+from sparring.server.output.bodies import BodyCache
 from sparring.server.output.connections import (
     ConnectionGuard,
     quiet_edges,
@@ -51,6 +53,9 @@ from sparring.server.output.connections import (
 from sparring.server.output.stream import Broadcaster
 
 logger = logging.getLogger(__name__)
+WAKE_EARLY_S = 0.003  # the tick's wake-up ahead of its deadline (see _tick_loop)
+SWITCH_INTERVAL_S = 0.001  # see run
+EXTRA_TICK_GUESS_S = 0.008  # an extra tick's cost until some were measured (2.9-8 ms here)
 
 
 @dataclass
@@ -80,6 +85,7 @@ class Server:
         self._t0 = time.monotonic()
         self.rejects = RejectCounter()
         self.planning = PlanningWorker(cfg, planner)
+        self.bodies = BodyCache(self.planning.call)  # built off the interpreter lock
         self.world = World(cfg, library, characters, self._submit, 0.0)
         self._loop: asyncio.AbstractEventLoop | None = None
         self._warm_ups: list[Future[StrikePlan]] = []
@@ -89,10 +95,13 @@ class Server:
         self._markers: deque[MarkersSample] = deque(maxlen=64)
         self._requests: deque[_Request] = deque(maxlen=1024)
         self.lateness_s: deque[float] = deque(maxlen=3600)
+        self.tick_cost_s: deque[float] = deque(maxlen=3600)  # each regular tick's compute
+        self.extra_cost_s: deque[float] = deque(maxlen=600)  # ticks for plans and contacts
         self.gc_watch = GcWatch(self.now_s)
         self.collector = IdleCollector(cfg.gc, self.gc_watch)
         self.ticks = 0
         self._contact_ticks: set[float] = set()
+        self._ticked_for_s = float("nan")  # the deadline an extra tick stood in for
         self.tick_failures = FailureLog(logger, "tick")
         self._tasks: list[asyncio.Task[Any]] = []
         self._edges: list[Any] = []
@@ -170,12 +179,24 @@ class Server:
         )
 
     def _extra_tick(self) -> None:
+        """A tick between deadlines (a plan done, a contact due). One that could still be
+        running at the next deadline is that deadline's tick, a little early: the deadline's
+        own is skipped, so a strike's start or contact never makes the grid's tick late."""
         if self._loop is None:
             return  # stopped: the world is no longer stepped
+        now = self.now_s()
+        if stands_in(self.gc_watch.next_deadline_s - now, list(self.extra_cost_s)[-32:]):
+            self._ticked_for_s = self.gc_watch.next_deadline_s
+        self._timed_step(now, "extra tick", self.extra_cost_s)
+
+    def _timed_step(self, now_s: float, kind: str, costs_s: deque[float]) -> None:
+        """``step``, its failure counted (the stream goes on), its compute time kept."""
+        t0 = time.perf_counter()
         try:
-            self.step(self.now_s())
+            self.step(now_s)
         except Exception as exc:
-            self.tick_failures.record("extra tick", exc)
+            self.tick_failures.record(kind, exc)
+        costs_s.append(time.perf_counter() - t0)
 
     # -- tick --------------------------------------------------------------------
 
@@ -233,19 +254,26 @@ class Server:
         deadline = self.now_s()
         while True:
             now = self.now_s()
-            self.lateness_s.append(max(0.0, now - deadline))
-            self.gc_watch.where = "tick"
-            try:
-                self.step(now)
-            except Exception as exc:
-                self.tick_failures.record("tick", exc)
-            self.gc_watch.where = "loop"
+            if self._ticked_for_s == deadline:  # an extra tick made this deadline's frame
+                self.lateness_s.append(0.0)
+            else:
+                self.lateness_s.append(max(0.0, now - deadline))
+                self.gc_watch.where = "tick"
+                self._timed_step(now, "tick", self.tick_cost_s)
+                self.gc_watch.where = "loop"
             deadline += period
             if self.now_s() > deadline + period:
                 deadline = self.now_s()  # fell behind by more than a tick: do not try to catch up
             self.gc_watch.next_deadline_s = deadline
             self.collector.collect(deadline - self.now_s())
-            await asyncio.sleep(max(0.0, deadline - self.now_s()))
+            await asyncio.sleep(max(0.0, deadline - self.now_s() - WAKE_EARLY_S))
+            # asyncio runs the callbacks of ready sockets before a due timer, and the woken
+            # task a loop pass later: a burst of viewer or OSC traffic lands ahead of the
+            # tick. Woken a little early, the rest is slept in the OS (the loop waits: I/O
+            # is served after the tick), so the tick starts on its deadline.
+            rest_s = deadline - self.now_s()
+            if rest_s > 0.0:
+                time.sleep(rest_s)
 
     # -- messages ----------------------------------------------------------------
 
@@ -373,6 +401,13 @@ class Server:
             self.log.close()
 
 
+def stands_in(to_deadline_s: float, recent_costs_s: list[float]) -> bool:
+    """Whether an extra tick starting ``to_deadline_s`` before the next deadline is that
+    deadline's tick: it could still be running then (its recent costs, the wake-up lead)."""
+    cost_s = max(recent_costs_s) if recent_costs_s else EXTRA_TICK_GUESS_S
+    return to_deadline_s < WAKE_EARLY_S + cost_s
+
+
 @dataclass(frozen=True)
 class Running:
     server: Server
@@ -416,6 +451,9 @@ async def run(
         **guard.uvicorn_options(),  # connection cap, head and keep-alive timeouts
     )
     quiet_edges(asyncio.get_running_loop())
+    # A thread holding the interpreter lock (the planning pool's result reader, FastAPI's
+    # route threads) keeps the tick's wake-up waiting up to one switch interval (5 ms).
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
     web = uvicorn.Server(config)
     try:
         with stopping.on_signals(lambda: setattr(web, "should_exit", True)):

@@ -70,6 +70,7 @@ class GcWatch:
         self.recent: deque[tuple[float, int, float]] = deque(maxlen=RECENT)  # end, gen, pause
         self.where = "loop"
         self.next_deadline_s = float("inf")
+        self.frozen_objects = 0  # counting them walks the frozen heap (0.4 ms): kept at freeze
         self._start: tuple[float, str] | None = None
 
     def install(self) -> None:
@@ -95,7 +96,7 @@ class GcWatch:
         """Per generation: counts, total and max pause (ms), and the max over ``window_s``."""
         since = self.clock() - window_s
         return {
-            "frozen_objects": gc.get_freeze_count(),
+            "frozen_objects": self.frozen_objects,
             "automatic": gc.isenabled(),
             "generations": [self._generation(i, since) for i in range(GENERATIONS)],
         }
@@ -140,6 +141,7 @@ class IdleCollector:
             return
         gc.collect()
         gc.freeze()
+        self.watch.frozen_objects = gc.get_freeze_count()
         if self.mode == "idle":
             gc.disable()
             self.managing = True
@@ -152,6 +154,7 @@ class IdleCollector:
             self.managing = False
         if self.mode != "python":
             gc.unfreeze()
+            self.watch.frozen_objects = 0
 
     def due(self, time_left_s: float) -> int | None:
         """The generation to collect now, or None."""

@@ -19,12 +19,14 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
-from typing import Any, cast
+from typing import Any, TypeVar, cast
 
 from sparring.server import config, stopping
 from sparring.server.behaviour.strike import Planner, PlanRequest, StrikePlan, make_planner
 
+T = TypeVar("T")
 _PLANNER: Planner | None = None  # the planner of this process, when it is a planning process
 STOP_S = 0.5  # a planning process still busy this long after the stop is killed
 
@@ -84,6 +86,15 @@ class PlanningWorker:
                 future = self._executor.submit(_run_in_process, request)
             return cast("Future[StrikePlan]", future)
         return cast("Future[StrikePlan]", self._executor.submit(request.run, self._planner))
+
+    def call(self, fn: Callable[..., T], *args: Any) -> Future[T]:
+        """``fn(*args)`` in the worker, after the jobs already queued (other slow builds that
+        must not take the interpreter lock from the tick); ``fn`` is a module-level function
+        and its arguments pickle."""
+        if self._planner is None:
+            with stopping.blocked():
+                return self._executor.submit(fn, *args)
+        return self._executor.submit(fn, *args)
 
     def shutdown(self) -> None:
         """Stop: queued jobs cancelled, the running one given ``STOP_S``, the process gone."""

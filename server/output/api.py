@@ -32,7 +32,6 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from sparring import clients
 from sparring.server import health
 from sparring.server.output import sockets
-from sparring.server.output.bodies import BodyCache
 from sparring.server.output.connections import ConnectionGuard
 from sparring.server.output.hosts import WILDCARDS, AllowedHosts, allowed_hosts
 from sparring.server.output.limits import BodyLimit, StreamBuffers, TooLargeError
@@ -83,12 +82,12 @@ def _answer_json(answer: Any) -> JSONResponse:
 
 def create_app(server: Server, connections: ConnectionGuard | None = None) -> FastAPI:
     """The app; ``connections``: the guard whose limits and counts ``/api/health`` shows."""
-    bodies = BodyCache()
+    bodies = server.bodies
 
     @contextlib.asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
         await server.start()
-        bodies.warm_in_background(server.world.characters.values())
+        bodies.warm(server.world.characters.values())  # after the planner's warm-up
         try:
             yield
         finally:
@@ -149,7 +148,7 @@ def create_app(server: Server, connections: ConnectionGuard | None = None) -> Fa
         responses={200: {"content": {"model/gltf-binary": {}}}, 404: {"model": Detail}},
     )
     def get_body(name: str = PathParam(max_length=64)) -> Response:
-        """The character's skinned body, binary glTF 2.0 (a thread: the first build takes ~1 s)."""
+        """The character's skinned body, binary glTF 2.0 (a thread: it may wait for its build)."""
         character = server.world.characters.get(name)
         if character is None:
             raise HTTPException(404, f"unknown character {name!r}")
@@ -209,6 +208,15 @@ def _count_refusal(server: Server, source: str, answer: Any) -> None:
             server.rejects.reject(source, label + tail)
 
 
+def _costs(name: str, seconds: np.ndarray) -> dict[str, float | None]:
+    """p50, p99 and max of some compute times, in ms (None if there were none)."""
+    ms = seconds * 1e3
+    if not ms.size:
+        return {f"{name}_{k}_ms": None for k in ("p50", "p99", "max")}
+    p50, p99 = np.percentile(ms, [50, 99])
+    return {f"{name}_p50_ms": p50, f"{name}_p99_ms": p99, f"{name}_max_ms": float(ms.max())}
+
+
 def _health(server: Server, window_s: float) -> dict[str, Any]:
     n = max(1, int(window_s * server.cfg.rate_hz))
     late = np.array(server.lateness_s)[-n:] * 1e3
@@ -216,6 +224,7 @@ def _health(server: Server, window_s: float) -> dict[str, Any]:
     return {
         **health.summary(server.inputs()),  # status, degraded, head_sample_age_s, inputs
         "planner_ready": server.planner_ready,
+        "bodies_ready": server.bodies.ready(),
         "ticks": server.ticks,
         "tick_errors": server.tick_failures.total,
         "plans_failed": server.world.plans_failed,
@@ -223,6 +232,9 @@ def _health(server: Server, window_s: float) -> dict[str, Any]:
         "tick_late_p50_ms": float(np.median(late)) if late.size else None,
         "tick_late_p99_ms": float(np.percentile(late, 99)) if late.size else None,
         "tick_late_max_ms": float(late.max()) if late.size else None,
+        **_costs("tick_cost", np.array(server.tick_cost_s)[-n:]),
+        "extra_ticks": len(server.extra_cost_s),  # the last 600 at most
+        **_costs("extra_tick_cost", np.array(server.extra_cost_s)),
         "stream_clients": len(slots),
         "supervisors": len(server.supervisors.clients),
         "stream_slots": sockets.slot_summary(slots),

@@ -1,55 +1,89 @@
 """The served bodies: each character's ``.glb``, built once and kept.
 
-Building takes a fraction of a second of numpy, so it runs off the event loop: in FastAPI's
-thread pool (the route is a plain function), and for every character in a thread started
-with the server (``warm_in_background``), so the viewer's first request finds it ready. A
-lock keeps a request and the warm-up from building the same body twice. A character is
-known by its object, so a reloaded character with the same name gets a new body.
+Building takes about a second of numpy per character, most of it holding the interpreter
+lock: in a thread of the server it made the tick late by milliseconds for as long as it
+ran. So a body is built where the strike planner runs (``PlanningWorker.call``: a
+process of its own, after the planner's warm-up), every character's as the server
+starts (``warm``), so the viewer's first request usually finds it ready; a request for a
+body not yet built waits for it (the route is a plain function: FastAPI runs it in its
+thread pool). A character is known by its object, so a reloaded character with the same
+name gets a new body.
 """
 
 from __future__ import annotations
 
+import functools
 import logging
 import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
+from concurrent.futures import Future
 
 from sparring.server.body.build import build
 from sparring.server.motion.characters import Character
 from sparring.server.output.gltf import glb
 
 logger = logging.getLogger(__name__)
+Built = tuple[bytes, float]  # the .glb and the seconds its build took
+Build = Callable[[Character], Built]
+Submit = Callable[[Build, Character], "Future[Built]"]
+
+
+def body_glb(character: Character) -> Built:
+    """The character's body as binary glTF, and the seconds it took to build."""
+    t0 = time.perf_counter()
+    data = glb(build(character))
+    return data, time.perf_counter() - t0
+
+
+def _here(fn: Build, c: Character) -> Future[Built]:
+    future: Future[Built] = Future()
+    try:
+        future.set_result(fn(c))
+    except Exception as exc:  # the route answers 500 for this body only
+        future.set_exception(exc)
+    return future
 
 
 class BodyCache:
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._files: dict[str, tuple[Character, bytes]] = {}
+    """``submit(body_glb, character)`` runs a build somewhere (default: here, now)."""
 
-    def glb(self, character: Character) -> bytes:
-        """The character's body as binary glTF (built now if it is the first time)."""
+    def __init__(self, submit: Submit | None = None) -> None:
+        self._submit: Submit = submit or _here
+        self._lock = threading.Lock()
+        self._builds: dict[str, tuple[Character, Future[Built]]] = {}
+
+    def _build(self, character: Character) -> Future[Built]:
         with self._lock:
-            kept = self._files.get(character.name)
+            kept = self._builds.get(character.name)
             if kept is not None and kept[0] is character:
                 return kept[1]
-            t0 = time.perf_counter()
-            data = glb(build(character))
-            logger.info("body of %s: %d bytes in %.2f s", character.name, len(data),
-                        time.perf_counter() - t0)  # fmt: skip
-            self._files[character.name] = (character, data)
-            return data
+            future = self._submit(body_glb, character)
+            self._builds[character.name] = (character, future)
+        future.add_done_callback(functools.partial(_logged, character.name))
+        return future
 
-    def warm_in_background(self, characters: Iterable[Character]) -> threading.Thread:
-        """Build every character's body in a daemon thread; failures are logged, not raised."""
-        todo = list(characters)
+    def glb(self, character: Character, timeout_s: float = 60.0) -> bytes:
+        """The character's body as binary glTF (waiting for its build if need be)."""
+        return self._build(character).result(timeout_s)[0]
 
-        def warm() -> None:
-            for c in todo:
-                try:
-                    self.glb(c)
-                except Exception:  # a body that cannot be built is a 500 for its route only
-                    logger.exception("could not build the body of %s", c.name)
+    def ready(self) -> bool:
+        """Whether every body asked for so far is built (or failed)."""
+        with self._lock:
+            return all(f.done() for _, f in self._builds.values())
 
-        thread = threading.Thread(target=warm, name="bodies", daemon=True)
-        thread.start()
-        return thread
+    def warm(self, characters: Iterable[Character]) -> None:
+        """Start building every character's body; failures are logged, not raised."""
+        for c in characters:
+            self._build(c)
+
+
+def _logged(name: str, future: Future[Built]) -> None:
+    if future.cancelled():
+        return
+    exc = future.exception()
+    if exc is not None:
+        logger.error("could not build the body of %s: %s", name, exc)
+    else:
+        data, took_s = future.result()
+        logger.info("body of %s: %d bytes in %.2f s", name, len(data), took_s)

@@ -144,6 +144,7 @@ def test_oscsend_and_dtrack_datagrams_move_the_head() -> None:
 
 
 def test_an_order_strikes_and_a_second_one_is_refused_mid_strike() -> None:
+    health: dict[str, Any] = {}
     with running() as live:
         base = f"http://127.0.0.1:{live.http_port}"
 
@@ -169,6 +170,8 @@ def test_an_order_strikes_and_a_second_one_is_refused_mid_strike() -> None:
                 )
                 assert bad.status_code == 422
             await keep
+            async with httpx.AsyncClient() as http:
+                health.update((await http.get(f"{base}/api/health")).json())
 
         texts, frames = asyncio.run(_collect(live.http_port, 10.0, orders))
     events = [t for t in texts if isinstance(t, messages.Event)]
@@ -184,6 +187,8 @@ def test_an_order_strikes_and_a_second_one_is_refused_mid_strike() -> None:
     assert started.extra["reachable"] and contact.error_m < 0.01, contact
     assert contact.extra["hit"] is True
     assert started.extra["latency_ms"] < 100.0
+    # the plan's end and the contact each ticked between deadlines, and were timed
+    assert health["extra_ticks"] >= 2 and health["extra_tick_cost_max_ms"] > 0.0
     states = {f.fighters[0].state for f in frames}
     assert wire.FighterState.STRIKING in states
 
@@ -231,6 +236,12 @@ def test_state_and_health() -> None:
         while not httpx.get(f"{base}/api/health").json()["planner_ready"]:
             assert time.monotonic() < deadline, "strike planning never got ready"
             time.sleep(0.1)
+        while not (health := httpx.get(f"{base}/api/health").json())["bodies_ready"]:
+            assert time.monotonic() < deadline + 30, "the skinned bodies were never built"
+            time.sleep(0.1)
+        # what each tick cost to compute, beside how late it started
+        assert 0.0 < health["tick_cost_p50_ms"] <= health["tick_cost_max_ms"] < 1e3
+        assert health["tick_late_p50_ms"] is not None
         schema = httpx.get(f"{base}/openapi.json").json()
         assert "/api/orders" in schema["paths"]
         json.dumps(state)
