@@ -180,6 +180,18 @@ def _run_soak(args: argparse.Namespace) -> int:
     return soak.main(args.json, load)
 
 
+def _configure_viewer(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--windows", type=int, default=5, help="timed windows per body (5)")
+    p.add_argument("--window-s", type=float, default=4.0, help="seconds per window (4)")
+
+
+def _run_viewer(args: argparse.Namespace) -> int:
+    from sparring.bench import viewer
+
+    return viewer.main(args.json, viewer.Settings(windows=args.windows, window_s=args.window_s))
+
+
 COMMANDS = [
     Command(("serve",), "run the real-time server", _configure, _run),
     Command(
@@ -193,6 +205,12 @@ COMMANDS = [
         "measure the live server's latencies",
         _configure_latency,
         _run_latency,
+    ),
+    Command(
+        ("bench", "viewer"),
+        "the viewer's frame rate in headless Chromium: capsules, skin, skin with shadows",
+        _configure_viewer,
+        _run_viewer,
     ),
     Command(
         ("bench", "soak"),

@@ -23,6 +23,10 @@ from sparring.server.motion.characters import Character
 from sparring.server.motion.skeleton import Skeleton
 
 STEP_M = 0.012  # grid spacing for a 1.75 m body
+# Level of detail -> grid spacing (1.75 m body): 0 has ~15 000 vertices, 1 ~7 000, for
+# renderers that skin on the CPU (a software rasteriser drew 0 at 0.74 of the capsule
+# mannequin's frame rate, 1 at 1.04).
+LOD_STEPS_M = (STEP_M, 0.018)
 STRIKE_RADIUS_M = 0.025  # a strike point's vertices: those this close to it at rest
 
 
@@ -82,10 +86,12 @@ def inverse_bind(skeleton: Skeleton) -> Array:
     return out
 
 
-def build(character: Character, step_m: float | None = None) -> Body:
-    """The character's skinned body (about 1 s and 12 000 vertices at the default step)."""
+def build(character: Character, step_m: float | None = None, lod: int = 0) -> Body:
+    """The character's skinned body (about 1 s and 15 000 vertices at the default step);
+    ``lod``: the level of detail's step (``LOD_STEPS_M``) unless ``step_m`` is given."""
     solids = figure.solids(character)
-    step = step_m if step_m is not None else STEP_M * character.height_m / figure.REFERENCE_HEIGHT_M
+    base = step_m if step_m is not None else LOD_STEPS_M[lod]
+    step = base if step_m is not None else base * character.height_m / figure.REFERENCE_HEIGHT_M
     body_field = partial(shapes.body_field, solids)
     vertices, triangles = mesher.surface_nets(*_sample(solids, step), step)
     vertices, normals = mesher.project(body_field, vertices)

@@ -32,6 +32,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from sparring import clients
 from sparring.server import health
 from sparring.server.output import sockets
+from sparring.server.output.bodies import LODS
 from sparring.server.output.connections import ConnectionGuard
 from sparring.server.output.hosts import WILDCARDS, AllowedHosts, allowed_hosts
 from sparring.server.output.limits import BodyLimit, StreamBuffers, TooLargeError
@@ -147,12 +148,15 @@ def create_app(server: Server, connections: ConnectionGuard | None = None) -> Fa
         response_class=Response,
         responses={200: {"content": {"model/gltf-binary": {}}}, 404: {"model": Detail}},
     )
-    def get_body(name: str = PathParam(max_length=64)) -> Response:
-        """The character's skinned body, binary glTF 2.0 (a thread: it may wait for its build)."""
+    def get_body(
+        name: str = PathParam(max_length=64), lod: int = Query(default=0, ge=0, le=LODS[-1])
+    ) -> Response:
+        """The character's skinned body, binary glTF 2.0 (a thread: it may wait for its build);
+        ``lod`` 1: about 7 000 vertices instead of 15 000, for renderers without a GPU."""
         character = server.world.characters.get(name)
         if character is None:
             raise HTTPException(404, f"unknown character {name!r}")
-        return Response(bodies.glb(character), media_type="model/gltf-binary")
+        return Response(bodies.glb(character, lod), media_type="model/gltf-binary")
 
     @app.get("/api/walls")
     async def get_walls() -> list[dict[str, Any]]:

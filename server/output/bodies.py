@@ -19,27 +19,28 @@ import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import Future
 
-from sparring.server.body.build import build
+from sparring.server.body.build import LOD_STEPS_M, build
 from sparring.server.motion.characters import Character
 from sparring.server.output.gltf import glb
 
 logger = logging.getLogger(__name__)
 Built = tuple[bytes, float]  # the .glb and the seconds its build took
-Build = Callable[[Character], Built]
-Submit = Callable[[Build, Character], "Future[Built]"]
+Build = Callable[[Character, int], Built]
+Submit = Callable[[Build, Character, int], "Future[Built]"]
+LODS = tuple(range(len(LOD_STEPS_M)))
 
 
-def body_glb(character: Character) -> Built:
-    """The character's body as binary glTF, and the seconds it took to build."""
+def body_glb(character: Character, lod: int = 0) -> Built:
+    """The character's body at a level of detail as binary glTF, and its build's seconds."""
     t0 = time.perf_counter()
-    data = glb(build(character))
+    data = glb(build(character, lod=lod))
     return data, time.perf_counter() - t0
 
 
-def _here(fn: Build, c: Character) -> Future[Built]:
+def _here(fn: Build, c: Character, lod: int) -> Future[Built]:
     future: Future[Built] = Future()
     try:
-        future.set_result(fn(c))
+        future.set_result(fn(c, lod))
     except Exception as exc:  # the route answers 500 for this body only
         future.set_exception(exc)
     return future
@@ -51,21 +52,21 @@ class BodyCache:
     def __init__(self, submit: Submit | None = None) -> None:
         self._submit: Submit = submit or _here
         self._lock = threading.Lock()
-        self._builds: dict[str, tuple[Character, Future[Built]]] = {}
+        self._builds: dict[tuple[str, int], tuple[Character, Future[Built]]] = {}
 
-    def _build(self, character: Character) -> Future[Built]:
+    def _build(self, character: Character, lod: int) -> Future[Built]:
         with self._lock:
-            kept = self._builds.get(character.name)
+            kept = self._builds.get((character.name, lod))
             if kept is not None and kept[0] is character:
                 return kept[1]
-            future = self._submit(body_glb, character)
-            self._builds[character.name] = (character, future)
-        future.add_done_callback(functools.partial(_logged, character.name))
+            future = self._submit(body_glb, character, lod)
+            self._builds[character.name, lod] = (character, future)
+        future.add_done_callback(functools.partial(_logged, f"{character.name} (lod {lod})"))
         return future
 
-    def glb(self, character: Character, timeout_s: float = 60.0) -> bytes:
+    def glb(self, character: Character, lod: int = 0, timeout_s: float = 60.0) -> bytes:
         """The character's body as binary glTF (waiting for its build if need be)."""
-        return self._build(character).result(timeout_s)[0]
+        return self._build(character, lod).result(timeout_s)[0]
 
     def ready(self) -> bool:
         """Whether every body asked for so far is built (or failed)."""
@@ -74,8 +75,10 @@ class BodyCache:
 
     def warm(self, characters: Iterable[Character]) -> None:
         """Start building every character's body; failures are logged, not raised."""
-        for c in characters:
-            self._build(c)
+        todo = list(characters)
+        for lod in LODS:
+            for c in todo:
+                self._build(c, lod)
 
 
 def _logged(name: str, future: Future[Built]) -> None:

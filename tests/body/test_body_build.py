@@ -161,3 +161,19 @@ def test_a_skeleton_that_is_not_humanoid_is_refused_by_name() -> None:
     )
     with pytest.raises(ValueError, match="odd: not a humanoid skeleton, missing"):
         figure.Rest(odd)
+
+
+@pytest.mark.parametrize("name", ["master", "kid", "giant"])
+def test_the_coarse_level_of_detail_is_still_one_closed_body_that_follows_the_bones(
+    bodies: dict[str, build.Body], name: str
+) -> None:
+    c = CHARACTERS[name]
+    body = build.build(c, lod=1)
+    chi, shared = euler(body.positions_m, body.triangles)
+    assert chi == 2 and np.all(shared == 2)
+    assert 2000 < len(body.positions_m) < 0.6 * len(bodies[name].positions_m)
+    world = _pose(c, {**KICK, **PUNCH})
+    skinned = weights.skin(body.joints, body.weights, body.positions_m, body.inverse_bind, world)
+    for joint, idx in body.strike_vertices.items():
+        at = world[c.skeleton.names.index(joint), :3, 3]
+        assert len(idx) >= 3 and np.linalg.norm(skinned[idx] - at, axis=1).max() < 0.03, joint

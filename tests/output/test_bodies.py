@@ -20,7 +20,7 @@ from tests.output.test_gltf import read_glb
 CHARACTERS = characters.library()
 
 
-def _pid_of_build(c: characters.Character) -> tuple[bytes, float]:
+def _pid_of_build(c: characters.Character, lod: int) -> tuple[bytes, float]:
     return str(os.getpid()).encode(), 0.0
 
 
@@ -28,8 +28,8 @@ def test_bodies_are_built_in_the_planning_process() -> None:
     worker = PlanningWorker(config.load(None, {"record_dir": ""}, environ={}))
     try:
         kid = CHARACTERS["kid"]
-        pid = int(worker.call(_pid_of_build, kid).result(timeout=120)[0])
-        data, took_s = worker.call(bodies.body_glb, kid).result(timeout=120)
+        pid = int(worker.call(_pid_of_build, kid, 0).result(timeout=120)[0])
+        data, took_s = worker.call(bodies.body_glb, kid, 0).result(timeout=120)
     finally:
         worker.shutdown()
     assert pid != os.getpid()  # not a thread of ours: the tick keeps the interpreter
@@ -42,9 +42,9 @@ def test_each_body_is_built_once_and_a_request_waits_for_it() -> None:
     gate = threading.Event()
     pool = ThreadPoolExecutor(max_workers=1)
 
-    def submit(fn: bodies.Build, c: characters.Character) -> Future[bodies.Built]:
-        calls.append(c.name)
-        return pool.submit(lambda: (gate.wait(10), (c.name.encode(), 0.0))[1])
+    def submit(fn: bodies.Build, c: characters.Character, lod: int) -> Future[bodies.Built]:
+        calls.append(f"{c.name} {lod}")
+        return pool.submit(lambda: (gate.wait(10), (f"{c.name} {lod}".encode(), 0.0))[1])
 
     cache = bodies.BodyCache(submit)
     cache.warm(CHARACTERS[n] for n in ("kid", "giant"))
@@ -56,18 +56,19 @@ def test_each_body_is_built_once_and_a_request_waits_for_it() -> None:
     assert asker.is_alive() and not got  # waiting for the build, not starting another
     gate.set()
     asker.join(10)
-    assert got == [b"kid"] and cache.glb(CHARACTERS["giant"]) == b"giant"
-    assert cache.ready() and calls == ["kid", "giant"]
+    assert got == [b"kid 0"] and cache.glb(CHARACTERS["giant"], 1) == b"giant 1"
+    # every level of detail of every character, the finest first, each built once
+    assert cache.ready() and calls == ["kid 0", "giant 0", "kid 1", "giant 1"]
     pool.shutdown()
 
 
 def test_a_failed_build_is_that_bodys_error_only(caplog: pytest.LogCaptureFixture) -> None:
-    def submit(fn: bodies.Build, c: characters.Character) -> Future[bodies.Built]:
+    def submit(fn: bodies.Build, c: characters.Character, lod: int) -> Future[bodies.Built]:
         if c.name == "kid":
             raise_in: Future[bodies.Built] = Future()
             raise_in.set_exception(ValueError("no surface"))
             return raise_in
-        return bodies._here(lambda c: (b"ok", 0.0), c)
+        return bodies._here(lambda c, lod: (b"ok", 0.0), c, lod)
 
     cache = bodies.BodyCache(submit)
     with caplog.at_level(logging.ERROR, logger=bodies.__name__):
@@ -76,5 +77,5 @@ def test_a_failed_build_is_that_bodys_error_only(caplog: pytest.LogCaptureFixtur
     with pytest.raises(ValueError, match="no surface"):
         cache.glb(CHARACTERS["kid"])
     assert [r.getMessage() for r in caplog.records] == [
-        "could not build the body of kid: no surface"
+        f"could not build the body of kid (lod {lod}): no surface" for lod in bodies.LODS
     ]

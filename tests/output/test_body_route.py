@@ -65,3 +65,17 @@ def test_an_unknown_character_is_a_counted_404(live: Live) -> None:
     assert r.status_code == 404 and "unknown character 'nobody'" in r.json()["detail"]
     after = httpx.get(base + "/api/health").json()["rejected"]["http"]
     assert after.get("not-found", 0) == before.get("not-found", 0) + 1
+
+
+def test_the_coarse_level_of_detail_is_the_same_body_with_fewer_vertices(live: Live) -> None:
+    """?lod=1 is for renderers that skin on the CPU: same bones, same gi, less than half the
+    vertices; a level that does not exist is a 422 naming it."""
+    base = f"http://127.0.0.1:{live.http_port}/api/characters/master/body.glb"
+    fine, coarse = (read_glb(httpx.get(f"{base}?lod={k}", timeout=30).content)[0] for k in (0, 1))
+    assert fine["skins"][0]["joints"] == coarse["skins"][0]["joints"]
+    assert fine["meshes"][0]["extras"]["gi"] == coarse["meshes"][0]["extras"]["gi"]
+    count = [d["accessors"][d["meshes"][0]["primitives"][0]["attributes"]["POSITION"]]["count"]
+             for d in (fine, coarse)]  # fmt: skip
+    assert 2000 < count[1] < 0.5 * count[0]
+    bad = httpx.get(f"{base}?lod=2")
+    assert bad.status_code == 422 and "lod" in bad.text

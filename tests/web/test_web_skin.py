@@ -145,7 +145,7 @@ def test_the_skin_follows_the_strike_and_stays_above_the_floor(
     skinned = np.array(page.evaluate("([i]) => window.sparring.skinnedVertices(0, i)", [idx]))
     at = _strike_joint_m(skeleton, contact, joint)
     far = np.linalg.norm(skinned - at, axis=1).max()
-    assert len(idx) >= 5 and far < 0.03, f"{joint}'s vertices up to {far * 100:.1f} cm from it"
+    assert len(idx) >= 3 and far < 0.03, f"{joint}'s vertices up to {far * 100:.1f} cm from it"
     lowest = page.evaluate(
         """(ids) => ids.map((id) => {
             window.sparring.poseFrame(id);
@@ -184,6 +184,34 @@ def test_the_side_silhouette_is_one_connected_region(open_page: Any) -> None:
     sizes = np.bincount(labels.ravel())[1:]
     assert mask.sum() > 3000, "the silhouette is too small to judge"
     assert count == 1, f"{count} separate regions of {sorted(sizes)[::-1][:5]} px"
+
+
+CASTS = """() => { const m = [];
+    window.sparring.scene.traverse((o) => { if (o.isSkinnedMesh) m.push(o.castShadow); });
+    return m; }"""
+
+
+@pytest.mark.parametrize(("query", "lod"), [("", 1), ("?quality=high", 0)])
+def test_a_software_renderer_draws_the_coarse_skin_with_contact_shadows_only(
+    open_page: Any, query: str, lod: int
+) -> None:
+    """Headless Chromium rasterises on the CPU (SwiftShader): there the viewer loads the
+    coarse body and it casts no light shadow (the fine one, skinned twice a frame for its
+    shadow, drew at 0.63 of the capsules' rate), unless asked; the contact shadows stay."""
+    page = open_page("/" + query)
+    wait_drawn(page)
+    info = page.evaluate("window.sparring.renderer")
+    assert info["software"] and "SwiftShader" in info["name"], info
+    assert (info["quality"], info["lod"]) == (("low", 1) if lod else ("high", 0))
+    assert page.evaluate(CASTS) == [lod == 0]
+    loaded = page.evaluate(
+        """performance.getEntriesByType('resource').map((r) => r.name)
+            .filter((n) => /body.glb/.test(n))"""
+    )
+    assert loaded and all(n.endswith(f"?lod={lod}") for n in loaded), loaded
+    discs = """() => { let n = 0; window.sparring.scene.traverse((o) => {
+        if (o.name === 'contact shadow' && o.visible) n++; }); return n; }"""
+    assert page.evaluate(discs) == 2
 
 
 def test_capsules_stay_as_a_debug_option(open_page: Any) -> None:

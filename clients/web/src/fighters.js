@@ -9,12 +9,13 @@ import { BodyLibrary, SkinBody } from './skin.js';
 
 export class FighterSet {
   /** scene: where bodies go; skeletonFor(id, generation): the stream's fighter entry or null. */
-  constructor(scene, skeletonFor, kind = 'skin', library = new BodyLibrary()) {
+  constructor(scene, skeletonFor, kind = 'skin', library = new BodyLibrary(), castShadow = true) {
     if (!BODY_KINDS.includes(kind)) throw new Error(`unknown body ${kind}; expected ${BODY_KINDS.join(', ')}`);
     this.scene = scene;
     this.skeletonFor = skeletonFor;
     this.kind = kind;
     this.library = library;
+    this.castShadow = castShadow;
     this.bodies = new Map();
   }
 
@@ -46,7 +47,7 @@ export class FighterSet {
   make(fighter) {
     const gltf = this.kind === 'skin' ? this.library.get(fighter.character) : null;
     if (gltf) {
-      try { return new SkinBody(fighter, gltf); } catch (err) {
+      try { return new SkinBody(fighter, gltf, this.castShadow); } catch (err) {
         this.library.failed.set(fighter.character, err.message);
         this.library.loaded.delete(fighter.character);
         console.warn('sparring:', err.message);

@@ -7,10 +7,14 @@
 //   &lag_ms=50              how far behind the server's "now" to draw (interpolation slack)
 //   &debug=1                show the frame id in a corner
 //   &body=skin|capsules     the server's skinned body (default) or the debug mannequin
+//   &quality=auto|high|low  the skinned body: high, its fine mesh casting the light's shadow;
+//                           low, its coarse mesh (?lod=1) with contact shadows only. auto: low
+//                           on a software renderer (it skins every vertex on the CPU), else high
 import { DEFAULT_IPD_M, STEREO_MODES } from './stereo.js';
 
 export const VIEWS = Object.freeze(['orbit', 'head', 'side', 'front']);
 export const BODY_KINDS = Object.freeze(['skin', 'capsules']);
+export const QUALITIES = Object.freeze(['auto', 'high', 'low']);
 export const DEFAULT_LAG_MS = 50;
 
 function number(params, key, fallback, lo, hi) {
@@ -48,5 +52,6 @@ export function parseOptions(search) {
     lag_s: number(params, 'lag_ms', DEFAULT_LAG_MS, 0, 2000) / 1000,
     debug: flag('debug'),
     body: choice(params, 'body', BODY_KINDS, 'skin'),
+    quality: choice(params, 'quality', QUALITIES, 'auto'),
   };
 }

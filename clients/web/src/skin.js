@@ -12,12 +12,13 @@ const FEET = [['LeftFoot', 'LeftToeBase'], ['RightFoot', 'RightToeBase']];
 const SHADOW_FADE_M = 0.3; // a foot this far above its resting height casts no contact shadow
 const SHADOW_OPACITY = 0.55;
 
-export function bodyUrl(character) { return `/api/characters/${encodeURIComponent(character)}/body.glb`; }
+export function bodyUrl(character, lod = 0) { return `/api/characters/${encodeURIComponent(character)}/body.glb?lod=${lod}`; }
 
 /** Loads each character's body once; `get(name)` is the glTF once loaded, else null. */
 export class BodyLibrary {
-  constructor(loader = new GLTFLoader()) {
+  constructor(loader = new GLTFLoader(), lod = 0) {
     this.loader = loader;
+    this.lod = lod; // the level of detail asked of the server (0 fine, 1 coarse)
     this.loaded = new Map(); // name -> gltf
     this.failed = new Map(); // name -> reason (kept: no retry storm against a server without bodies)
     this.pending = new Set();
@@ -27,7 +28,7 @@ export class BodyLibrary {
     if (this.loaded.has(name) || this.failed.has(name)) return this.loaded.get(name) ?? null;
     if (!this.pending.has(name)) {
       this.pending.add(name);
-      this.loader.loadAsync(bodyUrl(name))
+      this.loader.loadAsync(bodyUrl(name, this.lod))
         .then((gltf) => this.loaded.set(name, gltf))
         .catch((err) => { this.failed.set(name, err.message); console.warn(`sparring: no skinned body for ${name}:`, err.message); })
         .finally(() => this.pending.delete(name));
@@ -58,7 +59,8 @@ function shadowParts() {
 
 /** The skinned body of one fighter, cloned from its character's glTF. */
 export class SkinBody {
-  constructor(fighter, gltf) {
+  /** castShadow: whether the body casts the light's shadow (besides its contact shadows). */
+  constructor(fighter, gltf, castShadow = true) {
     const names = fighter.skeleton.joints;
     this.kind = 'skin';
     this.id = fighter.id;
@@ -73,7 +75,7 @@ export class SkinBody {
       throw new Error(`the body of ${fighter.character} is bound to other joints than the stream's skeleton`);
     }
     this.jointCount = names.length;
-    Object.assign(this.mesh, { frustumCulled: false, castShadow: true, receiveShadow: true }); // bounds move with the bones
+    Object.assign(this.mesh, { frustumCulled: false, castShadow, receiveShadow: true }); // bounds move with the bones
     this.look = { gi: this.mesh.userData.gi, belt: this.mesh.userData.belt };
     this.strikeVertices = this.mesh.userData.strike_vertices ?? {};
     this.feet = FEET.map((pair) => pair.map((n) => this.joints[names.indexOf(n)]));

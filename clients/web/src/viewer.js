@@ -7,6 +7,8 @@ import { FighterSet } from './fighters.js';
 import { FrameHistory, ServerClock, sampleAt } from './interpolation.js';
 import { checkWall } from './offaxis.js';
 import { parseOptions } from './options.js';
+import { bodyQuality, rendererInfo } from './gpu.js';
+import { BodyLibrary } from './skin.js';
 import { createRoom } from './room.js';
 import { StereoOutput, offerWebXR } from './stereo.js';
 import { StreamConnection, streamUrl } from './stream.js';
@@ -79,7 +81,10 @@ class Viewer {
       onEvent: (event) => this.event(event),
       onStatus: (status) => this.status(status),
     }, nowEpoch_s);
-    this.bodies = new FighterSet(this.room.scene, (id, g) => this.connection.skeletonFor(id, g), options.body);
+    this.gpu = rendererInfo(this.renderer);
+    this.quality = bodyQuality(options.quality, this.gpu);
+    this.bodies = new FighterSet(this.room.scene, (id, g) => this.connection.skeletonFor(id, g), options.body,
+      new BodyLibrary(undefined, this.quality.lod), this.quality.castShadow);
     layout(this.renderer, this.view);
     window.addEventListener('resize', () => layout(this.renderer, this.view));
   }
@@ -172,6 +177,8 @@ function debugApi(viewer) {
       });
     },
     get scene() { return viewer.room.scene; },
+    /** The renderer's name, whether it is software, and the body's quality in use. */
+    get renderer() { return { ...viewer.gpu, ...viewer.quality }; },
     /** While paused: pose the bodies as frame `frame_id` of the history (false if not kept). */
     poseFrame(frame_id) {
       const frame = viewer.history.frames.find((f) => f.frame_id === frame_id);

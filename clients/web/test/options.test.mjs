@@ -8,6 +8,7 @@ import { niceCeiling, toPixels } from '../src/plot.js';
 test('defaults: orbit view, mono, 64 mm between the eyes, 50 ms lag', () => {
   assert.deepEqual(parseOptions(''), {
     wall: null, view: 'orbit', screen: null, stereo: 'mono', ipd_m: 0.064, eye: null, lag_s: 0.05, debug: false, body: 'skin',
+    quality: 'auto',
   });
 });
 
@@ -32,4 +33,15 @@ test('bad options are refused with their name', () => {
 test('axis tops are round numbers at or above the data', () => {
   assert.deepEqual([0.3, 1, 1.2, 3, 7, 45, 0].map(niceCeiling), [0.5, 1, 2, 5, 10, 50, 1]);
   assert.deepEqual(toPixels([0, 5, 10, 20], 10, 108), [104, 54, 4, 4]);
+});
+
+test('quality: auto, high or low; auto is high on a GPU, low on a software renderer', async () => {
+  const { bodyQuality } = await import('../src/gpu.js');
+  assert.equal(parseOptions('?quality=low').quality, 'low');
+  assert.throws(() => parseOptions('?quality=ultra'), /quality must be one of auto, high, low, got ultra/);
+  const gpu = { name: 'ANGLE (NVIDIA)', software: false };
+  const cpu = { name: 'ANGLE (Google, Vulkan 1.3.0 (SwiftShader Device))', software: true };
+  const pick = (info) => ['auto', 'high', 'low'].map((m) => { const q = bodyQuality(m, info); return [q.lod, q.castShadow]; });
+  assert.deepEqual(pick(gpu), [[0, true], [0, true], [1, false]]);
+  assert.deepEqual(pick(cpu), [[1, false], [0, true], [1, false]]);
 });
