@@ -29,11 +29,12 @@ def lowest_m(body: build.Body, grot: np.ndarray, gpos_m: np.ndarray, chunk: int 
     return np.concatenate(out)
 
 
+@pytest.mark.parametrize("lod", range(len(build.LOD_STEPS_M)))
 @pytest.mark.parametrize("name", NAMES)
-def test_the_skin_of_a_played_session_stays_on_the_floor(name: str) -> None:
+def test_the_skin_of_a_played_session_stays_on_the_floor(name: str, lod: int) -> None:
     motion = played(name)
     grot, gpos = kinematics.forward(motion.skeleton, motion.lrot, motion.lpos_m)
-    low = lowest_m(build.build(characters.library()[name]), grot, gpos)
+    low = lowest_m(build.build(characters.library()[name], lod=lod), grot, gpos)
     worst = int(np.argmin(low))
     assert low[worst] > -UNDER_M, f"{-low[worst] * 100:.1f} cm under the floor at frame {worst}"
     # and standing on it, not hovering: a sole touches the floor most of the session
