@@ -141,6 +141,8 @@ class Fighter:
                 happened.append("strike_end")
         if self.playing.kind == "guard" and not hold:
             self._locomote(now_s, head)
+        elif self.playing.kind == "step" and head.tracking == "ok" and head.pos_m is not None:
+            self._steer_step(now_s, head.pos_m)
         return happened
 
     def _finish(self, now_s: float) -> None:
@@ -167,6 +169,18 @@ class Fighter:
         else:
             self.state = State.GUARD
             self._turn_in_place(now_s, head.pos_m)
+
+    def _steer_step(self, now_s: float, head_m: NDArray[np.float64]) -> None:
+        """A step ends facing the user where the user is now, not where they were when it
+        began (a user circling was otherwise followed in 20-degree jumps): its end yaw
+        follows them at the guard's turning rate. Its path is the clip's, from its start."""
+        dt_s = min(max(now_s - self._turned_s, 0.0), 1.0 / 30.0)
+        self._turned_s = now_s
+        p = self.playing
+        end_m = p.origin_m + quat.apply(quat.yaw_rotation(p.yaw0_rad), root_travel_m(p.motion))
+        err = locomotion.wrap_rad(locomotion.heading_to(end_m, head_m) - p.yaw1_rad)
+        if abs(err) > TURN_DEADBAND_RAD:
+            p.yaw1_rad += float(np.clip(err, -TURN_RAD_S * dt_s, TURN_RAD_S * dt_s))
 
     def _turn_in_place(self, now_s: float, head_m: NDArray[np.float64]) -> None:
         """Face the user a little more this tick (the guard turns about the fighter's root)."""

@@ -50,7 +50,9 @@ def session(name: str) -> tuple[Motion, np.ndarray, np.ndarray]:
         lrots.append(lrot)
         planted.append(fighter.planted(t))
         head = np.asarray(synthetic.head_pose(t)[0])
-        err = locomotion.wrap_rad(locomotion.heading_to(fighter.root_m, head) - fighter.yaw_rad)
+        p = fighter.playing  # the facing shown: a step's turns as it goes
+        yaw = p.yaw(t) if p.kind == "step" else fighter.yaw_rad
+        err = locomotion.wrap_rad(locomotion.heading_to(fighter.root_m, head) - yaw)
         off.append(np.nan if fighter.state in (State.STRIKING, State.RETRACTING) else abs(err))
     skel = fighter.character.skeleton
     motion = Motion.from_root(skel, np.array(roots), np.array(lrots), DT)
@@ -106,10 +108,11 @@ def test_the_body_stays_a_body(name: str) -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_the_fighter_keeps_facing_a_user_who_circles(name: str) -> None:
-    """Turning in place in the guard (fighter.TURN_RAD_S) besides the turning steps: with an
-    order every 2.5 s, the user is within 20 degrees of the fighter's facing 0.45-0.67 of the
-    time it is not striking (0.20-0.35 when it turned only by stepping; the facing counted is
-    a step's start until it ends). Issue 12 asks 0.9: steps of any length are still to do."""
+    """Turning in place in the guard (fighter.TURN_RAD_S), and steps whose end yaw follows
+    the user as they go: with an order every 2.5 s, the user is within 20 degrees of the
+    facing shown 0.69-0.86 of the time the fighter is not striking (0.20-0.35 when it turned
+    only by stepping, 0.45-0.67 turning in place too). Issue 12 asks 0.9: a step's yaw still
+    eases in from its start, and steps of any length are still to do."""
     off = session(name)[2][int(3.0 / DT) :]  # after the first approach
     off = off[~np.isnan(off)]
-    assert np.mean(off < np.deg2rad(20.0)) > 0.4
+    assert np.mean(off < np.deg2rad(20.0)) > 0.6
