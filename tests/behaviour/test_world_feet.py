@@ -50,9 +50,9 @@ def session(name: str) -> tuple[Motion, np.ndarray, np.ndarray]:
         lrots.append(lrot)
         planted.append(fighter.planted(t))
         head = np.asarray(synthetic.head_pose(t)[0])
-        p = fighter.playing  # the facing shown: a step's turns as it goes
+        p = fighter.playing  # the facing shown (a step's turns as it goes), from the hips
         yaw = p.yaw(t) if p.kind == "step" else fighter.yaw_rad
-        err = locomotion.wrap_rad(locomotion.heading_to(fighter.root_m, head) - yaw)
+        err = locomotion.wrap_rad(locomotion.heading_to(root, head) - yaw)
         off.append(np.nan if fighter.state in (State.STRIKING, State.RETRACTING) else abs(err))
     skel = fighter.character.skeleton
     motion = Motion.from_root(skel, np.array(roots), np.array(lrots), DT)
@@ -110,9 +110,10 @@ def test_the_body_stays_a_body(name: str) -> None:
 def test_the_fighter_keeps_facing_a_user_who_circles(name: str) -> None:
     """Turning in place in the guard (fighter.TURN_RAD_S), and steps whose end yaw follows
     the user as they go: with an order every 2.5 s, the user is within 20 degrees of the
-    facing shown 0.69-0.86 of the time the fighter is not striking (0.20-0.35 when it turned
-    only by stepping, 0.45-0.67 turning in place too). Issue 12 asks 0.9: a step's yaw still
-    eases in from its start, and steps of any length are still to do."""
+    facing shown, seen from where the body is (its hips), 0.81-0.96 of the time the fighter
+    is not striking (issue 12 asks 0.9: the kid, 0.81, and the giant, 0.90, step most).
+    Measured from the fighter's place between steps, as before: 0.69-0.86 (0.45-0.67 when
+    only the guard turned, 0.20-0.35 when only steps did)."""
     off = session(name)[2][int(3.0 / DT) :]  # after the first approach
     off = off[~np.isnan(off)]
-    assert np.mean(off < np.deg2rad(20.0)) > 0.6
+    assert np.mean(off < np.deg2rad(20.0)) > 0.75
