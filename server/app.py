@@ -445,6 +445,9 @@ async def run(
         # A WebSocket message a little over max_body_bytes gets the app's own error reply;
         # one far over it is refused by uvicorn (1009) before it is buffered.
         ws_max_size=max(1 << 16, 4 * cfg.max_body_bytes),
+        # Frames of float32 rotations hardly compress, and deflating each frame once per
+        # viewer was most of the fan-out's cost (sparring bench soak): no compression.
+        ws_per_message_deflate=False,
         lifespan="on",
         access_log=False,
         timeout_graceful_shutdown=5,  # a client that stops reading cannot hold the shutdown

@@ -53,19 +53,24 @@ def _forward(joints: dict[str, list[float]]) -> NDArray[np.float64]:
 def test_fighter_follows_the_replayed_head(open_page: Any) -> None:
     page = open_page("/?view=side")
     wait_drawn(page)
-    roots, heads, facing = [], [], []
+    roots, heads, facing, yaws = [], [], [], []
     for _ in range(24):  # a median over two dozen draws: a slow renderer samples unevenly
         state = page.evaluate("({f: window.sparring.fighters[0], r: window.sparring.rendered})")
         roots.append(state["f"]["root_m"])
         heads.append(state["r"]["head_position_m"])
         to_head = np.subtract(heads[-1], roots[-1])
         to_head[1] = 0
-        facing.append(float(_forward(state["f"]["joints_m"]) @ (to_head / np.linalg.norm(to_head))))
+        forward = _forward(state["f"]["joints_m"])
+        facing.append(float(forward @ (to_head / np.linalg.norm(to_head))))
+        yaws.append(np.arctan2(forward[0], forward[2]))
         time.sleep(0.3)
     screenshot(page, "viewer-side")
     roots_a, heads_a = np.array(roots), np.array(heads)
     assert np.ptp(heads_a[:, [0, 2]], axis=0).max() > 0.1, "the replayed head did not move"
-    assert np.ptp(roots_a[:, [0, 2]], axis=0).max() > 0.05, "the fighter did not move"
+    # It follows by stepping or by turning where it stands (the guard turns in place).
+    stepped = np.ptp(roots_a[:, [0, 2]], axis=0).max()
+    turned = np.degrees(np.ptp(np.unwrap(yaws)))
+    assert stepped > 0.05 or turned > 10.0, f"the fighter neither stepped nor turned: {turned}"
     assert np.median(facing) > 0.7, f"the fighter does not face the head: {facing}"
 
 
