@@ -278,3 +278,20 @@ def test_vrpn_tracker_feeds_the_head() -> None:
             await vrpn.stop()
 
     asyncio.run(scenario())
+
+
+def test_the_stream_is_not_deflated_though_the_viewer_offers_it() -> None:
+    """Rotations as float32 do not compress; deflating every frame once per viewer cost the
+    fan-out most of its time, so the server declines permessage-deflate."""
+
+    async def handshake(port: int) -> tuple[str | None, str | None]:
+        url = f"ws://127.0.0.1:{port}/ws/stream"
+        async with websockets.connect(url, compression="deflate") as ws:
+            assert ws.request is not None and ws.response is not None
+            offered = ws.request.headers.get("Sec-WebSocket-Extensions")
+            return offered, ws.response.headers.get("Sec-WebSocket-Extensions")
+
+    with running() as live:
+        offered, accepted = asyncio.run(handshake(live.http_port))
+    assert offered is not None and "permessage-deflate" in offered
+    assert accepted is None
