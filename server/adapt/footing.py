@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sparring.server.adapt import feet
-from sparring.server.motion import humanoid, kinematics, legs, quat
+from sparring.server.motion import humanoid, kinematics, legs, quat, sampling
 from sparring.server.motion.motion import Motion
 from sparring.server.motion.skeleton import Skeleton
 
@@ -56,11 +56,6 @@ def planted_at(flags: NDArray[np.bool_], t_s: float, frame_time_s: float, loop: 
     return flags[k]
 
 
-def _smooth(u: float) -> float:
-    u = min(max(u, 0.0), 1.0)
-    return u * u * (3.0 - 2.0 * u)
-
-
 @dataclass
 class _Foot:
     spot: Pose | None = None  # the planted ball (m) and foot rotation, world
@@ -84,7 +79,7 @@ class _Foot:
         assert self.spot is not None
         ball = self.spot[0].copy()
         ball[1] = BALL_FLOOR_M + (self.touched_m - BALL_FLOOR_M) * (
-            1.0 - _smooth((now_s - self.planted_s) / LAND_S)
+            1.0 - sampling.smoothstep((now_s - self.planted_s) / LAND_S)
         )
         return ball, self.spot[1]
 
@@ -100,10 +95,10 @@ class _Foot:
         if self.offset is None:
             return self.held(now_s)
         u = (now_s - self.moved_s) / (SETTLE_S if self.settling else RELEASE_S)
-        s = _smooth(u)
+        s = sampling.smoothstep(u)
         if self.settling and self.left is not None:  # a step: from the spot to the stance
             # lifted first, carried across in the middle three fifths, set down last
-            across = _smooth((u - 0.2) / 0.6)
+            across = sampling.smoothstep((u - 0.2) / 0.6)
             if u >= 0.8 and self.landing is None:
                 self.landing = (free[0].copy(), free[1].copy())
             to = self.landing or free

@@ -64,6 +64,12 @@ class _Playing:
         u = float(sampling.smoothstep(self.t(now_s) / max(self.motion.duration_s, 1e-6)))
         return self.yaw0_rad + u * locomotion.wrap_rad(self.yaw1_rad - self.yaw0_rad)
 
+    def end_m(self) -> NDArray[np.float64]:
+        """``(3,)`` where the clip leaves the fighter's root: its travel from ``origin_m``."""
+        return self.origin_m + quat.apply(
+            quat.yaw_rotation(self.yaw0_rad), root_travel_m(self.motion)
+        )
+
 
 class Fighter:
     """A fighter's behaviour and pose; ``update`` then ``pose`` once per tick."""
@@ -148,9 +154,7 @@ class Fighter:
     def _finish(self, now_s: float) -> None:
         p = self.playing
         if p.kind in ("step", "strike"):  # a strike that travels ends the fighter elsewhere
-            self.root_m = p.origin_m + quat.apply(
-                quat.yaw_rotation(p.yaw0_rad), root_travel_m(p.motion)
-            )
+            self.root_m = p.end_m()
         self.yaw_rad = locomotion.wrap_rad(p.yaw(now_s) if p.kind == "step" else self.yaw_rad)
         self.playing = self._start("guard", now_s, self.yaw_rad)
         self.state = State.GUARD
@@ -174,25 +178,29 @@ class Fighter:
         """A step ends facing the user where the user is now, not where they were when it
         began (a user circling was otherwise followed in 20-degree jumps): its end yaw
         follows them at the guard's turning rate. Its path is the clip's, from its start."""
-        dt_s = min(max(now_s - self._turned_s, 0.0), 1.0 / 30.0)
-        self._turned_s = now_s
         p = self.playing
-        end_m = p.origin_m + quat.apply(quat.yaw_rotation(p.yaw0_rad), root_travel_m(p.motion))
-        err = locomotion.wrap_rad(locomotion.heading_to(end_m, head_m) - p.yaw1_rad)
-        if abs(err) > TURN_DEADBAND_RAD:
-            p.yaw1_rad += float(np.clip(err, -TURN_RAD_S * dt_s, TURN_RAD_S * dt_s))
+        p.yaw1_rad += self._turn_towards(now_s, head_m, p.end_m(), p.yaw1_rad)
 
     def _turn_in_place(self, now_s: float, head_m: NDArray[np.float64]) -> None:
         """Face the user a little more this tick (the guard turns about the fighter's root)."""
-        dt_s = min(max(now_s - self._turned_s, 0.0), 1.0 / 30.0)  # no jump after a step
-        self._turned_s = now_s
-        err = locomotion.wrap_rad(locomotion.heading_to(self.root_m, head_m) - self.yaw_rad)
-        if abs(err) <= TURN_DEADBAND_RAD:
+        step = self._turn_towards(now_s, head_m, self.root_m, self.yaw_rad)
+        if step == 0.0:
             return
-        step = float(np.clip(err, -TURN_RAD_S * dt_s, TURN_RAD_S * dt_s))
         self.yaw_rad = locomotion.wrap_rad(self.yaw_rad + step)
         self.playing.yaw0_rad = self.playing.yaw1_rad = self.yaw_rad
         self._shown = None
+
+    def _turn_towards(
+        self, now_s: float, head_m: NDArray[np.float64], from_m: NDArray[np.float64], yaw_rad: float
+    ) -> float:
+        """This tick's turn (rad) of a facing ``yaw_rad`` at ``from_m`` towards the user: at
+        most ``TURN_RAD_S``, none inside the dead band."""
+        dt_s = min(max(now_s - self._turned_s, 0.0), 1.0 / 30.0)  # no jump after a pause
+        self._turned_s = now_s
+        err = locomotion.wrap_rad(locomotion.heading_to(from_m, head_m) - yaw_rad)
+        if abs(err) <= TURN_DEADBAND_RAD:
+            return 0.0
+        return float(np.clip(err, -TURN_RAD_S * dt_s, TURN_RAD_S * dt_s))
 
     def place(self, root_m: NDArray[np.float64], yaw_rad: float, now_s: float) -> None:
         """Stand somewhere else at once (only before the fighter is seen to move)."""
