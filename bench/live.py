@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
+import json
 import os
 import socket
 import subprocess
@@ -185,3 +186,16 @@ def _wait_healthy(proc: subprocess.Popen[bytes], port: int, timeout_s: float) ->
         except OSError:
             time.sleep(0.1)
     raise RuntimeError("the server did not answer /api/health in time")
+
+
+def wait_warm(port: int, timeout_s: float = 120.0) -> float:
+    """Seconds until the server on ``port`` has its planner and bodies ready: a benchmark
+    measures the running server, not its start-up's last builds (they load the machine)."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout_s:
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/health", timeout=10) as r:
+            h = json.load(r)
+        if h["planner_ready"] and h["bodies_ready"]:
+            return time.monotonic() - t0
+        time.sleep(0.2)
+    raise RuntimeError(f"the server was not warm after {timeout_s:.0f} s")

@@ -288,29 +288,18 @@ def _flood_counts(proc: subprocess.Popen[str]) -> tuple[int, int]:
     return int(valid), int(junk)
 
 
-def _wait_warm(http: httpx.Client, timeout_s: float = 120.0) -> float:
-    """Seconds until the server's planner and bodies are ready: the idle phase and the load
-    measure the running server, not its start-up's last builds."""
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout_s:
-        h = http.get("/api/health").json()
-        if h["planner_ready"] and h["bodies_ready"]:
-            return time.monotonic() - t0
-        time.sleep(0.2)
-    raise RuntimeError(f"the server was not warm after {timeout_s:.0f} s")
-
-
 def measure(load: Load) -> dict[str, Any]:
     """Run the soak; the raw figures (see ``report`` for the summary)."""
-    from sparring.bench.live import (
-        subprocess_server,  # here: the flood's process need not import it
+    from sparring.bench.live import (  # here: the flood's process need not import it
+        subprocess_server,
+        wait_warm,
     )
 
     flags = ("--no-replay", "--rate-hz", str(load.rate_hz), "--gc", load.gc)
     with subprocess_server(*flags, token=TOKEN) as live:
         base_url = f"http://127.0.0.1:{live.http_port}"
         with httpx.Client(base_url=base_url, timeout=10) as http:
-            warm_s = _wait_warm(http)
+            warm_s = wait_warm(live.http_port)
             time.sleep(load.idle_s)
             idle = http.get("/api/health", params={"window_s": load.idle_s}).json()
             drops_before = udp_drops(live.osc_port)
@@ -373,6 +362,11 @@ def _memory_report(rss: list[tuple[float, float]], warmup_s: float) -> dict[str,
     }
 
 
+def _costs(health: dict[str, Any], name: str) -> dict[str, float | None]:
+    """p50, p99 and max (ms) of one of the health's timings (``/api/health``'s ``_costs``)."""
+    return {k: health.get(f"{name}_{k}_ms") for k in ("p50", "p99", "max")}
+
+
 def _tick_report(
     load: Load, idle: dict[str, Any], final: dict[str, Any], tally: Tally, base: np.ndarray
 ) -> dict[str, Any]:
@@ -397,11 +391,9 @@ def _tick_report(
         "ratio_p50_to_baseline": (p50 / 1e3) / float(np.median(base)),
         "p99_ms_per_5s_window": [h["tick_late_p99_ms"] for h in tally.health],
         "max_ms_per_5s_window": [h["tick_late_max_ms"] for h in tally.health],
-        "compute_ms": {k: loaded.get(f"tick_cost_{k}_ms") for k in ("p50", "p99", "max")},
+        "compute_ms": _costs(loaded, "tick_cost"),
         "extra_ticks": loaded.get("extra_ticks"),
-        "extra_compute_ms": {
-            k: loaded.get(f"extra_tick_cost_{k}_ms") for k in ("p50", "p99", "max")
-        },
+        "extra_compute_ms": _costs(loaded, "extra_tick_cost"),
         "machine_load_1min_per_window": [round(h["load_1min"], 2) for h in tally.health],
     }
 

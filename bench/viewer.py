@@ -20,11 +20,10 @@ import time
 from dataclasses import asdict, dataclass
 from typing import Any
 
-import httpx
 import numpy as np
 
 from sparring.bench import stats
-from sparring.bench.live import subprocess_server
+from sparring.bench.live import subprocess_server, wait_warm
 
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
                  "--disable-background-networking", "--disable-component-update"]  # fmt: skip
@@ -80,17 +79,6 @@ def _open(browser: Any, base: str, query: str, s: Settings) -> Any:
     return page
 
 
-def _wait_warm(base: str, timeout_s: float = 120.0) -> None:
-    """Until the server's planner and bodies are built (they load the machine meanwhile)."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        h = httpx.get(base + "/api/health", timeout=10).json()
-        if h["planner_ready"] and h["bodies_ready"]:
-            return
-        time.sleep(0.2)
-    raise RuntimeError(f"the server was not warm after {timeout_s:.0f} s")
-
-
 def run(s: Settings | None = None) -> dict[str, Any]:
     """The figures per body, the renderer, and each body's fps as a ratio to the capsules'."""
     from playwright.sync_api import sync_playwright
@@ -102,7 +90,7 @@ def run(s: Settings | None = None) -> dict[str, Any]:
     out: dict[str, Any] = {"settings": asdict(s), "bodies": {}}
     with subprocess_server("--replay") as live, sync_playwright() as pw:
         base = f"http://127.0.0.1:{live.http_port}"
-        _wait_warm(base)
+        wait_warm(live.http_port)
         browser = pw.chromium.launch(executable_path=chromium, headless=True, args=CHROMIUM_ARGS)
         pages = {name: _open(browser, base, query, s) for name, query in BODIES.items()}
         for page in pages.values():

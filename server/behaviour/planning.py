@@ -82,17 +82,15 @@ class PlanningWorker:
     def submit(self, request: PlanRequest) -> Future[StrikePlan]:
         # A warm-up job's future holds None; every other job's holds its StrikePlan.
         if self._planner is None:
-            with stopping.blocked():  # the first submit spawns the process: it inherits this
-                future = self._executor.submit(_run_in_process, request)
-            return cast("Future[StrikePlan]", future)
-        return cast("Future[StrikePlan]", self._executor.submit(request.run, self._planner))
+            return cast("Future[StrikePlan]", self.call(_run_in_process, request))
+        return cast("Future[StrikePlan]", self.call(request.run, self._planner))
 
     def call(self, fn: Callable[..., T], *args: Any) -> Future[T]:
-        """``fn(*args)`` in the worker, after the jobs already queued (other slow builds that
-        must not take the interpreter lock from the tick); ``fn`` is a module-level function
-        and its arguments pickle."""
+        """``fn(*args)`` in the worker, after the jobs already queued (plans, and other slow
+        builds that must not take the interpreter lock from the tick); for the planning
+        process, ``fn`` is a module-level function and its arguments pickle."""
         if self._planner is None:
-            with stopping.blocked():
+            with stopping.blocked():  # the first submit spawns the process: it inherits this
                 return self._executor.submit(fn, *args)
         return self._executor.submit(fn, *args)
 

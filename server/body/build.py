@@ -90,8 +90,8 @@ def build(character: Character, step_m: float | None = None, lod: int = 0) -> Bo
     """The character's skinned body (about 1 s and 15 000 vertices at the default step);
     ``lod``: the level of detail's step (``LOD_STEPS_M``) unless ``step_m`` is given."""
     solids = figure.solids(character)
-    base = step_m if step_m is not None else LOD_STEPS_M[lod]
-    step = base if step_m is not None else base * character.height_m / figure.REFERENCE_HEIGHT_M
+    scale = character.height_m / figure.REFERENCE_HEIGHT_M
+    step = step_m if step_m is not None else LOD_STEPS_M[lod] * scale
     body_field = partial(shapes.body_field, solids)
     vertices, triangles = mesher.surface_nets(*_sample(solids, step), step)
     vertices, normals = mesher.project(body_field, vertices)

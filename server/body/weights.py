@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
 
 from sparring.server.body.shapes import Array, Solid
 
@@ -53,6 +54,17 @@ def _sorted(top: NDArray[np.int64], w: Array) -> tuple[NDArray[np.uint16], NDArr
     w32[:, 0] += np.float32(1.0) - w32.sum(axis=1, dtype=np.float32)
     top = np.where(w32 > 0, top, 0)  # empty slots point at joint 0 with weight 0
     return top.astype(np.uint16), w32
+
+
+def world_matrices(grot: Array, gpos_m: Array) -> Array:
+    """``(..., J, 4, 4)`` joint matrices of a pose from its forward kinematics: ``grot``
+    ``(..., J, 4)`` world rotations (x, y, z, w), ``gpos_m`` ``(..., J, 3)`` positions."""
+    out = np.zeros((*gpos_m.shape[:-1], 4, 4))
+    rot = Rotation.from_quat(np.reshape(grot, (-1, 4))).as_matrix()
+    out[..., :3, :3] = rot.reshape(*gpos_m.shape[:-1], 3, 3)
+    out[..., :3, 3] = gpos_m
+    out[..., 3, 3] = 1.0
+    return out
 
 
 def skin(

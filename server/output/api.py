@@ -213,17 +213,20 @@ def _count_refusal(server: Server, source: str, answer: Any) -> None:
 
 
 def _costs(name: str, seconds: np.ndarray) -> dict[str, float | None]:
-    """p50, p99 and max of some compute times, in ms (None if there were none)."""
+    """p50, p99 and max of some durations, in ms (None if there were none)."""
     ms = seconds * 1e3
     if not ms.size:
         return {f"{name}_{k}_ms": None for k in ("p50", "p99", "max")}
     p50, p99 = np.percentile(ms, [50, 99])
-    return {f"{name}_p50_ms": p50, f"{name}_p99_ms": p99, f"{name}_max_ms": float(ms.max())}
+    return {
+        f"{name}_p50_ms": float(p50),
+        f"{name}_p99_ms": float(p99),
+        f"{name}_max_ms": float(ms.max()),
+    }
 
 
 def _health(server: Server, window_s: float) -> dict[str, Any]:
     n = max(1, int(window_s * server.cfg.rate_hz))
-    late = np.array(server.lateness_s)[-n:] * 1e3
     slots = list(server.stream.clients)
     return {
         **health.summary(server.inputs()),  # status, degraded, head_sample_age_s, inputs
@@ -233,9 +236,7 @@ def _health(server: Server, window_s: float) -> dict[str, Any]:
         "tick_errors": server.tick_failures.total,
         "plans_failed": server.world.plans_failed,
         "rate_hz": server.cfg.rate_hz,
-        "tick_late_p50_ms": float(np.median(late)) if late.size else None,
-        "tick_late_p99_ms": float(np.percentile(late, 99)) if late.size else None,
-        "tick_late_max_ms": float(late.max()) if late.size else None,
+        **_costs("tick_late", np.array(server.lateness_s)[-n:]),  # how late each tick started
         **_costs("tick_cost", np.array(server.tick_cost_s)[-n:]),
         "extra_ticks": len(server.extra_cost_s),  # the last 600 at most
         **_costs("extra_tick_cost", np.array(server.extra_cost_s)),

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 from sparring.server.body import build, style, weights
 from sparring.server.motion import characters, kinematics, quat
@@ -100,11 +99,7 @@ def _pose(c: Character, bends: dict[str, tuple[str, float]]) -> np.ndarray:
             np.eye(3)["xyz".index(axis)], np.radians(deg)
         )
     lrot[0] = quat.from_axis_angle([0.0, 1.0, 0.0], 0.7)  # and the whole body turned
-    grot, gpos = kinematics.forward(s, lrot, s.offsets_m)
-    m = np.tile(np.eye(4), (s.n_joints, 1, 1))
-    m[:, :3, :3] = Rotation.from_quat(grot).as_matrix()
-    m[:, :3, 3] = gpos
-    return m
+    return weights.world_matrices(*kinematics.forward(s, lrot, s.offsets_m))
 
 
 KICK = {"LeftUpLeg": ("x", -80.0), "LeftLeg": ("x", 60.0), "LeftFoot": ("x", 30.0)}

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 from sparring.server.body import build, weights
 from sparring.server.motion import characters, kinematics
@@ -19,11 +18,7 @@ def lowest_m(body: build.Body, grot: np.ndarray, gpos_m: np.ndarray, chunk: int 
     """``(F,)`` the skinned surface's lowest height per frame of ``(F, J, ...)`` poses."""
     out = []
     for at in range(0, len(grot), chunk):
-        g, p = grot[at : at + chunk], gpos_m[at : at + chunk]
-        world = np.tile(np.eye(4), (*g.shape[:2], 1, 1))
-        rot = Rotation.from_quat(g.reshape(-1, 4)).as_matrix()
-        world[..., :3, :3] = rot.reshape(*g.shape[:2], 3, 3)
-        world[..., :3, 3] = p
+        world = weights.world_matrices(grot[at : at + chunk], gpos_m[at : at + chunk])
         v = weights.skin(body.joints, body.weights, body.positions_m, body.inverse_bind, world)
         out.append(v[..., 1].min(axis=-1))
     return np.concatenate(out)

@@ -8,13 +8,16 @@ import { BODY_KINDS } from './options.js';
 import { BodyLibrary, SkinBody } from './skin.js';
 
 export class FighterSet {
-  /** scene: where bodies go; skeletonFor(id, generation): the stream's fighter entry or null. */
-  constructor(scene, skeletonFor, kind = 'skin', library = new BodyLibrary(), castShadow = true) {
+  /**
+   * scene: where bodies go; skeletonFor(id, generation): the stream's fighter entry or null;
+   * quality: the skinned bodies' level of detail and shadow (gpu.js bodyQuality).
+   */
+  constructor(scene, skeletonFor, kind = 'skin', { lod = 0, castShadow = true } = {}) {
     if (!BODY_KINDS.includes(kind)) throw new Error(`unknown body ${kind}; expected ${BODY_KINDS.join(', ')}`);
     this.scene = scene;
     this.skeletonFor = skeletonFor;
     this.kind = kind;
-    this.library = library;
+    this.library = new BodyLibrary(undefined, lod);
     this.castShadow = castShadow;
     this.bodies = new Map();
   }

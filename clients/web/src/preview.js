@@ -6,7 +6,6 @@ import * as THREE from 'three';
 
 import { FighterSet } from './fighters.js';
 import { bodyQuality, rendererInfo } from './gpu.js';
-import { BodyLibrary } from './skin.js';
 import { FrameHistory, ServerClock, sampleAt } from './interpolation.js';
 import { DEFAULT_LAG_MS } from './options.js';
 import { createRoom } from './room.js';
@@ -31,9 +30,8 @@ class Preview {
       onHello: () => { this.clock.reset(); this.history.reset(); this.bodies.clear(); },
       onFrame: (frame, arrival_s) => { this.clock.observe(frame.server_time_s, arrival_s); this.history.push(frame); },
     }, nowEpoch_s);
-    const { lod, castShadow } = bodyQuality('auto', rendererInfo(this.renderer));
     this.bodies = new FighterSet(this.room.scene, (id, g) => this.connection.skeletonFor(id, g), 'skin',
-      new BodyLibrary(undefined, lod), castShadow);
+      bodyQuality('auto', rendererInfo(this.renderer)));
     this.rendered = { frame_id: null, count: 0 };
     this.last_ms = -Infinity;
   }

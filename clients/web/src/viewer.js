@@ -8,7 +8,6 @@ import { FrameHistory, ServerClock, sampleAt } from './interpolation.js';
 import { checkWall } from './offaxis.js';
 import { parseOptions } from './options.js';
 import { bodyQuality, rendererInfo } from './gpu.js';
-import { BodyLibrary } from './skin.js';
 import { createRoom } from './room.js';
 import { StereoOutput, offerWebXR } from './stereo.js';
 import { StreamConnection, streamUrl } from './stream.js';
@@ -84,7 +83,7 @@ class Viewer {
     this.gpu = rendererInfo(this.renderer);
     this.quality = bodyQuality(options.quality, this.gpu);
     this.bodies = new FighterSet(this.room.scene, (id, g) => this.connection.skeletonFor(id, g), options.body,
-      new BodyLibrary(undefined, this.quality.lod), this.quality.castShadow);
+      this.quality);
     layout(this.renderer, this.view);
     window.addEventListener('resize', () => layout(this.renderer, this.view));
   }
