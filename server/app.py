@@ -29,6 +29,7 @@ from sparring.protocol import frame as wire
 from sparring.protocol import messages
 from sparring.server import health, record, startup, stopping
 from sparring.server.behaviour.clips import ClipLibrary
+from sparring.server.behaviour.limbs import LIMBS
 from sparring.server.behaviour.planning import PlanningWorker
 from sparring.server.behaviour.strike import Planner, PlanRequest, StrikePlan
 from sparring.server.behaviour.world import Answer, World
@@ -123,6 +124,8 @@ class Server:
         if sample.body == self.cfg.tracking.head_body:
             self._samples.append(sample)
             self._head_sample_s = sample.t_s
+        elif sample.body in LIMBS:
+            self._samples.append(sample)
 
     def inputs(self) -> health.Inputs:
         """The inputs as health sees them now."""
@@ -317,7 +320,7 @@ class Server:
                 port=cfg.osc_port,
                 quat_order=t.osc_quat_order,  # type: ignore[arg-type]
                 calibration=cal,
-                dtrack_bodies={t.dtrack_head_id: t.head_body},
+                dtrack_bodies=t.names(t.dtrack_bodies),
                 command_networks=cfg.osc_order_sources,
                 clock=self.now_s,
             )
@@ -331,7 +334,7 @@ class Server:
                 on_markers=self.on_markers,
                 host=cfg.host,
                 port=cfg.dtrack_port,
-                body_names={t.dtrack_head_id: t.head_body},
+                body_names=t.names(t.dtrack_bodies),
                 calibration=calibration.preset(t.dtrack_calibration),
                 clock=self.now_s,
             )
@@ -343,7 +346,7 @@ class Server:
                 url,
                 self.on_sample,
                 self.rejects,
-                sensor_bodies={0: t.head_body},
+                sensor_bodies=t.names(t.vrpn_sensors),
                 calibration=cal,
                 clock=self.now_s,
             )

@@ -19,6 +19,12 @@ from pathlib import Path
 from typing import Any
 
 GC_MODES = ("idle", "freeze", "python")  # see server/collector.py
+# The user's bodies a tracker can report, by role; "head" is also the strike target.
+TRACKED_BODIES = ("head", "hand_left", "hand_right", "foot_left", "foot_right")
+
+
+def _default_ids() -> dict[str, int]:
+    return {"head": 0, "hand_left": 1, "hand_right": 2}
 
 
 class ConfigError(ValueError):
@@ -28,13 +34,17 @@ class ConfigError(ValueError):
 @dataclass(frozen=True)
 class TrackingConfig:
     head_body: str = "head"  # OSC body name (/tracker/<body>/pose) of the user's head
-    dtrack_head_id: int = 0  # DTrack 6d body id of the head (ids count from 0 on the wire)
+    # Tracker ids of the user's bodies by role (TRACKED_BODIES): DTrack 6d body ids (from 0
+    # on the wire) and VRPN sensor numbers; OSC names them in its address instead.
+    dtrack_bodies: dict[str, int] = field(default_factory=_default_ids)
+    vrpn_sensors: dict[str, int] = field(default_factory=_default_ids)
     calibration: str = "identity"  # OSC and VRPN poses: "identity" or "dtrack-room" (Z up, mm)
     dtrack_calibration: str = "dtrack-room"  # DTrack's own UDP output (Z up, mm by default)
     osc_quat_order: str = "xyzw"  # "wxyz" for bridges that send w first
     lost_after_s: float = 0.5  # no head frame for this long: tracking lost
     guard_after_s: float = 2.0  # lost for this long: back to guard
     max_speed_m_s: float = 6.0  # faster head jumps are tracker glitches (teleports)
+    max_limb_speed_m_s: float = 25.0  # the same for hands and feet (a punch peaks near 10)
     target_from: str = "head"  # the strike target: "head" (body position) or "markers"
     # ("markers": the centroid of the DTrack 3d markers on the head, as in the paper)
 
@@ -43,6 +53,20 @@ class TrackingConfig:
             raise ConfigError(
                 f"tracking.target_from must be 'head' or 'markers', got {self.target_from!r}"
             )
+        for key in ("dtrack_bodies", "vrpn_sensors"):
+            _check_ids(f"tracking.{key}", getattr(self, key))
+
+    def names(self, ids: dict[str, int]) -> dict[int, str]:
+        """Tracker id -> the body name samples carry (the head's is ``head_body``)."""
+        return {i: self.head_body if role == "head" else role for role, i in ids.items()}
+
+
+def _check_ids(key: str, ids: dict[str, int]) -> None:
+    unknown = sorted(set(ids) - set(TRACKED_BODIES))
+    if unknown:
+        raise ConfigError(f"{key}: unknown bod(ies) {unknown}; known: {list(TRACKED_BODIES)}")
+    if any(i < 0 for i in ids.values()) or len(set(ids.values())) != len(ids):
+        raise ConfigError(f"{key}: ids must be distinct and >= 0, got {ids}")
 
 
 @dataclass(frozen=True)
@@ -146,6 +170,8 @@ def _coerce(value: Any, hint: Any, key: str, source: str) -> Any:
             return None
         arg = next(a for a in typing.get_args(hint) if a is not type(None))
         return _coerce(value, arg, key, source)
+    if origin is dict:
+        return _mapping(value, typing.get_args(hint)[1], key, source)
     if origin is tuple:
         args = typing.get_args(hint)
         if isinstance(value, str):
@@ -159,6 +185,18 @@ def _coerce(value: Any, hint: Any, key: str, source: str) -> Any:
             _coerce(v, inner or args[i], f"{key}[{i}]", source) for i, v in enumerate(value)
         )
     return _scalar(value, hint, key, source)
+
+
+def _mapping(value: Any, inner: Any, key: str, source: str) -> dict[str, Any]:
+    """A TOML table, or "a=1,b=2" from the environment or a flag."""
+    if isinstance(value, str):
+        pairs = [p.partition("=") for p in value.split(",") if p]
+        if any(not sep for _, sep, _ in pairs):
+            raise ConfigError(f"{source}: {key} must be name=value pairs, got {value!r}")
+        value = {k.strip(): v.strip() for k, _, v in pairs}
+    if not isinstance(value, dict):
+        raise ConfigError(f"{source}: {key} must be a table")
+    return {str(k): _scalar(v, inner, f"{key}.{k}", source) for k, v in value.items()}
 
 
 def _scalar(value: Any, hint: Any, key: str, source: str) -> Any:

@@ -1,4 +1,4 @@
-"""The user's head as the fighter sees it: one trusted pose from noisy tracker samples.
+"""A tracked body (the head, a hand) as the fighter sees it: one trusted pose from noisy samples.
 
 Rules (stated, so a glitching tracker has a known effect):
 - Teleports: a sample implying a head speed above ``max_speed_m_s`` from the last
@@ -41,8 +41,10 @@ class HeadState:
 class HeadTracker:
     """Accepts or rejects head samples; answers where the head is and whether it is tracked."""
 
-    def __init__(self, cfg: TrackingConfig) -> None:
+    def __init__(self, cfg: TrackingConfig, max_speed_m_s: float | None = None) -> None:
+        """max_speed_m_s: faster jumps are teleports (default: the head's, cfg.max_speed_m_s)."""
         self.cfg = cfg
+        self.max_speed_m_s = cfg.max_speed_m_s if max_speed_m_s is None else max_speed_m_s
         self.pos_m: NDArray[np.float64] | None = None
         self.quat: NDArray[np.float64] | None = None
         self.last_s: float | None = None
@@ -91,7 +93,7 @@ class HeadTracker:
     def _is_teleport(self, s: PoseSample) -> bool:
         assert self.pos_m is not None and self.last_s is not None
         dt = max(s.t_s - self.last_s, 1e-3)
-        return bool(np.linalg.norm(s.pos_m - self.pos_m) / dt > self.cfg.max_speed_m_s)
+        return bool(np.linalg.norm(s.pos_m - self.pos_m) / dt > self.max_speed_m_s)
 
     def _confirmed(self, s: PoseSample) -> bool:
         if self._candidates and np.linalg.norm(s.pos_m - self._candidates[-1].pos_m) > _AGREE_M:

@@ -68,5 +68,18 @@ def snapshot(world: World, now_s: float) -> dict[str, Any]:
         "server_time_s": now_s, "frame_id": world.frame_id, "tracking": head.tracking,
         "head_m": _vec(head.pos_m), "target_m": _vec(world.target_m), "fighters": fighters,
         "last_strike": world.last_strike, "characters": sorted(world.characters),
-        "tracker_rejects": dict(world.tracker.rejected),
+        "tracker_rejects": dict(world.tracker.rejected), "bodies": bodies(world, now_s),
+    }  # fmt: skip
+
+
+def bodies(world: World, now_s: float) -> dict[str, Any]:
+    """Every tracked body by role ("head", "hand_left", ...), once it has been seen."""
+    tracked = {"head": world.tracker.state(now_s), **world.limbs.state(now_s)}
+    return {
+        name: {
+            "pos_m": _vec(s.pos_m), "quat": _vec(s.quat), "tracking": s.tracking,
+            "age_s": None if s.last_s is None else max(0.0, now_s - s.last_s),
+        }
+        for name, s in tracked.items()
+        if s.pos_m is not None
     }  # fmt: skip

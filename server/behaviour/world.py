@@ -24,6 +24,7 @@ from sparring.protocol.messages import ORDERS, Event
 from sparring.server.behaviour import locomotion, views
 from sparring.server.behaviour.clips import ClipLibrary
 from sparring.server.behaviour.fighter import Fighter, State
+from sparring.server.behaviour.limbs import TrackedLimbs
 from sparring.server.behaviour.strike import PlanRequest, StrikePlan
 from sparring.server.behaviour.tracking import HeadState, HeadTracker
 from sparring.server.config import Config
@@ -78,6 +79,7 @@ class World:
         # Replays of a recorded session start strikes and swaps at the recorded ticks only.
         self.gate: Callable[[str, int, float], bool] = lambda _kind, _fid, _now: True
         self.tracker = HeadTracker(cfg.tracking)
+        self.limbs = TrackedLimbs(cfg.tracking)
         hold_s = cfg.tracking.lost_after_s + cfg.tracking.guard_after_s
         self.fighters = {
             f.id: Fighter(f.id, self._character(f.character), library, now_s, None, hold_s)
@@ -106,7 +108,10 @@ class World:
     # -- input -------------------------------------------------------------------
 
     def offer_sample(self, sample: PoseSample) -> bool:
-        return self.tracker.offer(sample)
+        """One tracked pose: the head (``head_body``) or a limb; other bodies are ignored."""
+        if sample.body == self.cfg.tracking.head_body:
+            return self.tracker.offer(sample)
+        return self.limbs.offer(sample)
 
     def offer_markers(self, sample: MarkersSample) -> None:
         if sample.pos_m.shape[0]:

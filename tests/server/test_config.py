@@ -37,6 +37,10 @@ def test_precedence_file_then_environment_then_flags(tmp_path: Path) -> None:
         ("[tracking]\nlost_after = 1\n", "tracking.lost_after"),
         ("[[fighters]]\nid = 0\n[[fighters]]\nid = 0\n", "fighter ids must be unique"),
         ("http_port = \n", "lab.toml"),
+        ("[tracking]\nvrpn_sensors = {elbow = 1}\n", "tracking.vrpn_sensors: unknown bod"),
+        ("[tracking]\ndtrack_bodies = {head = 1, hand_left = 1}\n", "must be distinct"),
+        ("[tracking]\ndtrack_bodies = {head = 'x'}\n", "dtrack_bodies.head must be int"),
+        ("[tracking]\ndtrack_bodies = [1, 2]\n", "dtrack_bodies must be a table"),
     ],
 )
 def test_bad_configuration_names_the_key(tmp_path: Path, text: str, message: str) -> None:
@@ -49,3 +53,16 @@ def test_bad_configuration_names_the_key(tmp_path: Path, text: str, message: str
 def test_bad_environment_value_is_named() -> None:
     with pytest.raises(config.ConfigError, match="http_port must be int"):
         config.load(environ={"SPARRING_HTTP_PORT": "eighty"})
+
+
+def test_tracked_body_ids_from_a_table_or_pairs(tmp_path: Path) -> None:
+    path = tmp_path / "lab.toml"
+    path.write_text(
+        "[tracking]\nhead_body = 'glasses'\nvrpn_sensors = {head = 2, hand_right = 0}\n"
+    )
+    t = config.load(path, environ={}).tracking
+    assert t.vrpn_sensors == {"head": 2, "hand_right": 0}
+    assert t.names(t.vrpn_sensors) == {2: "glasses", 0: "hand_right"}  # the head keeps its name
+    assert t.dtrack_bodies == {"head": 0, "hand_left": 1, "hand_right": 2}  # the default
+    pairs = config.load(None, {"tracking": {"dtrack_bodies": "head=4, hand_left=7"}}, environ={})
+    assert pairs.tracking.dtrack_bodies == {"head": 4, "hand_left": 7}
