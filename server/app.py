@@ -125,7 +125,17 @@ class Server:
             self._samples.append(sample)
             self._head_sample_s = sample.t_s
         elif sample.body in LIMBS:
-            self._samples.append(sample)
+            self._limb_now(sample)
+
+    def _limb_now(self, sample: PoseSample) -> None:
+        """A hand or foot is judged as it arrives, not at the next tick: a punch lasts about
+        as long as ten ticks, and waiting for one would spend a third of the time to block."""
+        if self.log is not None:
+            self.log.head(sample)
+        try:
+            self.world.offer_sample(sample)
+        except Exception as exc:  # a bad limb sample costs that sample only
+            self.tick_failures.record("limb", exc)
 
     def inputs(self) -> health.Inputs:
         """The inputs as health sees them now."""

@@ -20,6 +20,7 @@ from sparring.server.behaviour import locomotion
 from sparring.server.behaviour.clips import ClipLibrary, anchored, on_character, root_travel_m
 from sparring.server.behaviour.strike import StrikePlan
 from sparring.server.behaviour.tracking import HeadState
+from sparring.server.defence import react
 from sparring.server.motion import kinematics, quat, sampling
 from sparring.server.motion.characters import Character
 from sparring.server.motion.motion import Motion
@@ -98,6 +99,7 @@ class Fighter:
         self.footing = footing.Footing()
         self._turned_s = now_s
         self._contacts: dict[int, tuple[Motion, NDArray[np.bool_]]] = {}
+        self._flinch: tuple[float, NDArray[np.float64], str] | None = None  # (t_s, push, zone)
         self.playing = self._start("guard", now_s, self.yaw_rad, fade=False)
 
     # -- clips -------------------------------------------------------------------
@@ -266,11 +268,21 @@ class Fighter:
 
     def joint_world(self, joint: str, now_s: float) -> NDArray[np.float64]:
         """``(3,)`` world position of ``joint`` in the pose shown now, metres."""
+        return self.joints_world(now_s)[self.character.skeleton.index(joint)]
+
+    def joints_world(self, now_s: float) -> NDArray[np.float64]:
+        """``(J, 3)`` world positions of every joint in the pose shown now, metres."""
         root, lrot = self.pose(now_s)
         skel = self.character.skeleton
         lpos = skel.offsets_m.copy()
         lpos[0] = root
-        return np.asarray(kinematics.forward(skel, lrot, lpos)[1][skel.index(joint)])
+        return np.asarray(kinematics.forward(skel, lrot, lpos)[1])
+
+    def flinch(self, push_m: NDArray[np.float64], zone: str, now_s: float) -> None:
+        """Hit at ``now_s`` on ``zone`` by a blow moving along ``push_m`` (world): the upper
+        body gives way and recovers (``defence.react``)."""
+        self._flinch = (now_s, np.asarray(push_m, dtype=np.float64), zone)
+        self._shown = None
 
     def pose_root(self, now_s: float) -> sampling.Pose:
         """The pose last shown (or now), in this fighter's root frame."""
@@ -321,9 +333,20 @@ class Fighter:
             now_s,
             settle=p.kind == "guard",
         )
-        self._last_pose = pose
+        self._last_pose = pose  # without the flinch: fades start from the clips' poses
+        pose = self._flinched(pose, now_s)
         self._shown = (now_s, pose)
         return pose
+
+    def _flinched(self, pose: sampling.Pose, now_s: float) -> sampling.Pose:
+        if self._flinch is None:
+            return pose
+        t0, push, zone = self._flinch
+        if now_s - t0 >= react.RISE_S + react.RECOVER_S:
+            self._flinch = None
+            return pose
+        names = self.character.skeleton.names
+        return pose[0], react.flinch(names, pose[1], push, zone, now_s - t0)
 
     def planted(self, now_s: float) -> NDArray[np.float64]:
         """``(2,)`` whether the playing clip has the left and right foot planted now."""

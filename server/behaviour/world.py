@@ -24,10 +24,12 @@ from sparring.protocol.messages import ORDERS, Event
 from sparring.server.behaviour import locomotion, views
 from sparring.server.behaviour.clips import ClipLibrary
 from sparring.server.behaviour.fighter import Fighter, State
-from sparring.server.behaviour.limbs import TrackedLimbs
+from sparring.server.behaviour.limbs import LimbHistory, TrackedLimbs
+from sparring.server.behaviour.spar import SparWatch
 from sparring.server.behaviour.strike import PlanRequest, StrikePlan
 from sparring.server.behaviour.tracking import HeadState, HeadTracker
 from sparring.server.config import Config
+from sparring.server.defence import hits
 from sparring.server.input.samples import MarkersSample, PoseSample
 from sparring.server.motion import quat
 from sparring.server.motion.characters import Character
@@ -80,6 +82,9 @@ class World:
         self.gate: Callable[[str, int, float], bool] = lambda _kind, _fid, _now: True
         self.tracker = HeadTracker(cfg.tracking)
         self.limbs = TrackedLimbs(cfg.tracking)
+        self.head_history = LimbHistory()  # the user's body motion, taken out of a punch's
+        self.spar = SparWatch()
+        self._shapes: dict[str, hits.BodyShape] = {}
         hold_s = cfg.tracking.lost_after_s + cfg.tracking.guard_after_s
         self.fighters = {
             f.id: Fighter(f.id, self._character(f.character), library, now_s, None, hold_s)
@@ -110,8 +115,19 @@ class World:
     def offer_sample(self, sample: PoseSample) -> bool:
         """One tracked pose: the head (``head_body``) or a limb; other bodies are ignored."""
         if sample.body == self.cfg.tracking.head_body:
-            return self.tracker.offer(sample)
-        return self.limbs.offer(sample)
+            if not self.tracker.offer(sample):
+                return False
+            self.head_history.push(sample.t_s, sample.pos_m)
+            return True
+        if not self.limbs.offer(sample):
+            return False
+        history = self.limbs.history[sample.body]
+        for event in self.spar.on_limb(sample.body, sample.t_s, history, self.head_history):
+            self._events.append(event)
+            if event.kind == "fighter_hit" and event.fighter_id in self.fighters:
+                push = np.asarray(event.extra["direction"])
+                self.fighters[event.fighter_id].flinch(push, event.extra["zone"], sample.t_s)
+        return True
 
     def offer_markers(self, sample: MarkersSample) -> None:
         if sample.pos_m.shape[0]:
@@ -242,6 +258,7 @@ class World:
                     self._errors.append((f"fighter {fid}", exc))
                     self._back_to_guard(fid, fighter, exc, now_s)
             frame = self._frame(now_s)
+            self._show_bodies(now_s)
             out = TickOutput(frame, self._events, self._skeleton_changed, self._errors)
             self._events, self._skeleton_changed, self._errors = [], [], []
             return out
@@ -367,6 +384,17 @@ class World:
                 },
             )
         )
+
+    def _show_bodies(self, now_s: float) -> None:
+        """The fighters' bodies as shown, for judging the user's limbs (once they are tracked)."""
+        if not self.limbs.trackers:
+            return
+        for fid, f in self.fighters.items():
+            c = f.character
+            shape = self._shapes.get(c.name)
+            if shape is None:
+                shape = self._shapes[c.name] = hits.shape_of(c.skeleton.names, c.height_m)
+            self.spar.show(fid, shape, f.joints_world(now_s))
 
     def _frame(self, now_s: float) -> wire.Frame:
         return views.frame(self, now_s)

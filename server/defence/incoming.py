@@ -1,0 +1,125 @@
+"""Incoming strikes: a tracked hand (or foot) on its way to the fighter's head or trunk.
+
+The rule, judged on every accepted sample of a limb (``assess`` of a ``LimbNow``), with
+the fighter's targets as they are shown now:
+
+- Velocity: the least-squares slope of the limb's samples over the last ``WINDOW_S``
+  (3-4 samples at 120 Hz: about 10 ms of lag), minus the user's head velocity over the
+  same window, so walking or leaning in with the hands up is not a strike.
+- Aim: the straight path from where the limb is along that velocity passes within
+  ``AIM_RADIUS_M`` of a target (the fighter's head, then its trunk), ahead of the limb.
+- Closing: the limb closes on that target at ``MIN_CLOSING_M_S`` or more, from closer
+  than ``MAX_RANGE_M``; the predicted time to contact is distance over closing speed
+  (an upper bound: a punch still accelerates).
+
+Once a limb is judged incoming it stays so (``IncomingWatch``) until its closing speed
+falls under ``RELEASE_M_S``, so one punch is one detection. With the minimum-jerk hand
+of the synthetic attacker (``sparring-replay --synthetic attacker``) the rule fires
+25-40 ms after the punch's onset at 4-10 m/s (tests/defence/test_incoming.py).
+
+Pure: arrays in, a ``Threat`` or None out; times are the server's seconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+WINDOW_S = 0.026
+MIN_CLOSING_M_S = 1.2
+AIM_RADIUS_M = 0.3
+MAX_RANGE_M = 1.2
+RELEASE_M_S = 0.5
+TARGETS = ("head", "trunk")
+
+
+@dataclass(frozen=True, eq=False)
+class Threat:
+    """A limb judged on its way to ``target``.
+
+    t_s: time of the sample that decided it. pos_m, vel_m_s: ``(3,)`` the limb's place and
+    velocity relative to the user's body. aim_m: ``(3,)`` the point of its path nearest
+    the target; miss_m: that nearest distance. time_to_contact_s: distance / closing speed.
+    """
+
+    limb: str
+    target: str
+    t_s: float
+    pos_m: NDArray[np.float64]
+    vel_m_s: NDArray[np.float64]
+    aim_m: NDArray[np.float64]
+    miss_m: float
+    closing_m_s: float
+    time_to_contact_s: float
+
+
+def velocity(t_s: NDArray[np.float64], pos_m: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``(3,)`` least-squares velocity (m/s) of samples at ``t_s`` ``(k,)``, ``pos_m`` ``(k, 3)``.
+
+    Zero with fewer than two samples or no time between them.
+    """
+    if len(t_s) < 2:
+        return np.zeros(3)
+    dt = t_s - t_s.mean()
+    den = float(dt @ dt)
+    return np.zeros(3) if den <= 0.0 else (dt @ (pos_m - pos_m.mean(axis=0))) / den
+
+
+@dataclass(frozen=True, eq=False)
+class LimbNow:
+    """A limb's newest sample: at ``t_s``, ``pos_m`` ``(3,)``, moving at ``vel_m_s`` ``(3,)``
+    relative to the user's body."""
+
+    limb: str
+    t_s: float
+    pos_m: NDArray[np.float64]
+    vel_m_s: NDArray[np.float64]
+
+
+def assess(now: LimbNow, targets_m: NDArray[np.float64]) -> Threat | None:
+    """The threat of a limb to the fighter's targets ``targets_m`` ``(2, 3)`` (head, trunk)."""
+    limb, t_s, pos_m, vel_m_s = now.limb, now.t_s, now.pos_m, now.vel_m_s
+    speed = float(np.linalg.norm(vel_m_s))
+    if speed < MIN_CLOSING_M_S:
+        return None
+    for name, target in zip(TARGETS, targets_m, strict=True):
+        to_target = target - pos_m
+        distance = float(np.linalg.norm(to_target))
+        closing = float(to_target @ vel_m_s) / max(distance, 1e-9)
+        if closing < MIN_CLOSING_M_S or distance > MAX_RANGE_M:
+            continue
+        along = float(to_target @ vel_m_s) / speed**2  # seconds to the nearest point
+        aim = pos_m + along * vel_m_s
+        miss = float(np.linalg.norm(target - aim))
+        if miss <= AIM_RADIUS_M:
+            return Threat(limb, name, t_s, pos_m, vel_m_s, aim, miss, closing, distance / closing)
+    return None
+
+
+def closing_speed(
+    pos_m: NDArray[np.float64], vel_m_s: NDArray[np.float64], targets_m: NDArray[np.float64]
+) -> float:
+    """The fastest a limb closes on any of the targets ``(K, 3)``, m/s (negative: leaving)."""
+    to = targets_m - pos_m
+    dist = np.maximum(np.linalg.norm(to, axis=-1), 1e-9)
+    return float(np.max((to @ vel_m_s) / dist))
+
+
+class IncomingWatch:
+    """Which limbs are on their way now; one detection per strike."""
+
+    def __init__(self) -> None:
+        self.active: dict[str, Threat] = {}
+
+    def update(self, now: LimbNow, targets_m: NDArray[np.float64]) -> Threat | None:
+        """The new threat this sample starts, or None (none, or the same strike goes on)."""
+        if now.limb in self.active:
+            if closing_speed(now.pos_m, now.vel_m_s, targets_m) < RELEASE_M_S:
+                del self.active[now.limb]
+            return None
+        threat = assess(now, targets_m)
+        if threat is not None:
+            self.active[now.limb] = threat
+        return threat
