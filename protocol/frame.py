@@ -76,6 +76,7 @@ class FighterState(IntEnum):
     STRIKING = 2  # a kick or punch on its way to the frozen target
     RETRACTING = 3  # the strike is over, limb returning to guard
     HOLDING = 4  # pose held still (at contact, or paused by the supervisor)
+    DEFENDING = 5  # blocking, slipping or ducking an incoming strike of the user's
 
 
 _STATE_CODES = frozenset(int(s) for s in FighterState)

@@ -3,7 +3,7 @@
 Every unit is in a name (``rate_hz``, ``lost_after_s``). Network defaults bind to
 127.0.0.1. Environment variables are ``SPARRING_<FIELD>`` for the top-level fields
 (``SPARRING_HTTP_PORT=8080``, ``SPARRING_TOKEN=...``). A TOML file mirrors the
-dataclasses: top-level keys, plus ``[tracking]``, ``[search]``, ``[[fighters]]`` and
+dataclasses: top-level keys, plus ``[tracking]``, ``[search]``, ``[spar]``, ``[[fighters]]`` and
 ``[[walls]]`` tables. Unknown keys are errors, so a typo does not pass silently.
 """
 
@@ -76,6 +76,19 @@ class SearchConfig:
 
 
 @dataclass(frozen=True)
+class SparConfig:
+    """The user strikes back (server/behaviour/defending.py)."""
+
+    defend: bool = True  # the fighter blocks, slips and ducks the user's strikes
+    difficulty: int = 3  # 1-5: reaction time and share of strikes defended
+    seed: int = 0  # the draws of which strikes are defended (a session replays the same)
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.difficulty <= 5:
+            raise ConfigError(f"spar.difficulty must be 1..5, got {self.difficulty}")
+
+
+@dataclass(frozen=True)
 class FighterConfig:
     id: int = 0
     character: str = "master"
@@ -122,6 +135,7 @@ class Config:
     record_dir: str | None = "~/.local/state/sparring/sessions"  # session logs; "" or None: off
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     search: SearchConfig = field(default_factory=SearchConfig)
+    spar: SparConfig = field(default_factory=SparConfig)
     fighters: tuple[FighterConfig, ...] = (FighterConfig(),)
     walls: tuple[WallConfig, ...] = (WallConfig(),)
 
@@ -230,7 +244,8 @@ def _build(cls: type, values: dict[str, Any], source: str, prefix: str = "") -> 
 
 
 def _env_values(environ: typing.Mapping[str, str]) -> dict[str, Any]:
-    top = {f.name for f in dataclasses.fields(Config)} - {"tracking", "search", "fighters", "walls"}
+    tables = {"tracking", "search", "spar", "fighters", "walls"}
+    top = {f.name for f in dataclasses.fields(Config)} - tables
     return {
         k[len("SPARRING_") :].lower(): v
         for k, v in environ.items()

@@ -30,7 +30,7 @@ class ClipEntry:
 
     name: str
     motion: Motion
-    kind: str  # kick | punch | guard | step
+    kind: str  # kick | punch | guard | step | defence
     side: str | None
     contact_frame: int | None = None
     strike_joint: str | None = None
@@ -50,6 +50,10 @@ class ClipLibrary:
         )
         if missing:
             raise ValueError(f"the motion library lacks {sorted(missing)}")
+
+    def defences(self) -> list[ClipEntry]:
+        """Every defence clip (blocks, slips, ducks), by name."""
+        return sorted((c for c in self.clips.values() if c.kind == "defence"), key=lambda c: c.name)
 
     def strikes(self, order: str) -> list[ClipEntry]:
         """Every strike clip that can serve ``order`` (e.g. ``"kick-left"``)."""
@@ -84,6 +88,13 @@ def root_travel_m(motion: Motion) -> NDArray[np.float64]:
     return np.array([d[0], 0.0, d[2]])
 
 
+def _defence_fields(info: Any) -> dict[str, Any]:
+    if info.type != "defence":
+        return {}
+    return {"defence": info.defence, "zone": info.zone, "block_joint": info.block_joint,
+            "cover_frame": info.cover_frame}  # fmt: skip
+
+
 def builtin_library() -> ClipLibrary:
     """The built-in motion library (``server/library``) on its 1.75 m actor."""
     from sparring.server.library import catalog
@@ -100,6 +111,7 @@ def builtin_library() -> ClipLibrary:
             info.strike_joint,
             info.support_joint,
             info.level,
+            _defence_fields(info),
         )
         for info in catalog.load_catalog()
     }

@@ -18,9 +18,10 @@ from numpy.typing import NDArray
 from sparring.server.adapt import footing
 from sparring.server.behaviour import locomotion
 from sparring.server.behaviour.clips import ClipLibrary, anchored, on_character, root_travel_m
+from sparring.server.behaviour.covering import Cover
 from sparring.server.behaviour.strike import StrikePlan
 from sparring.server.behaviour.tracking import HeadState
-from sparring.server.defence import react
+from sparring.server.defence import choose, react
 from sparring.server.motion import kinematics, quat, sampling
 from sparring.server.motion.characters import Character
 from sparring.server.motion.motion import Motion
@@ -31,6 +32,7 @@ FADE_S = 0.2  # cross-fade between clips
 TURN_RAD_S = np.deg2rad(60.0)
 TURN_DEADBAND_RAD = np.deg2rad(3.0)
 CHARACTER_FADE_S = 0.35  # cross-fade when the body changes
+DEFENCE_FADE_S = 0.05  # defences start from the guard, and a block is in place in 0.13 s
 
 
 class State(StrEnum):
@@ -39,6 +41,7 @@ class State(StrEnum):
     STRIKING = "striking"
     RETRACTING = "retracting"
     HOLDING = "holding"
+    DEFENDING = "defending"
 
 
 @dataclass
@@ -100,6 +103,7 @@ class Fighter:
         self._turned_s = now_s
         self._contacts: dict[int, tuple[Motion, NDArray[np.bool_]]] = {}
         self._flinch: tuple[float, NDArray[np.float64], str] | None = None  # (t_s, push, zone)
+        self._cover: Cover | None = None  # a block's arm fitted to the strike's path
         self.playing = self._start("guard", now_s, self.yaw_rad, fade=False)
 
     # -- clips -------------------------------------------------------------------
@@ -111,10 +115,12 @@ class Fighter:
             self._cache[key] = on_character(anchored(clip), self.library.actor, self.character)
         return self._cache[key]
 
-    def _start(self, name: str, now_s: float, yaw1: float, *, fade: bool = True) -> _Playing:
-        kind = "guard" if name == "guard" else "step"
+    def _start(
+        self, name: str, now_s: float, yaw1: float, *, fade: bool = True, kind: str | None = None
+    ) -> _Playing:
+        kind = kind or ("guard" if name == "guard" else "step")
         if fade:
-            self._fade_from_last(now_s, FADE_S)
+            self._fade_from_last(now_s, DEFENCE_FADE_S if kind == "defence" else FADE_S)
         return _Playing(kind, self.clip_motion(name), now_s, self.root_m.copy(), self.yaw_rad, yaw1)
 
     def _fade_from_last(self, now_s: float, duration_s: float) -> None:
@@ -217,6 +223,14 @@ class Fighter:
         """Guard where it stands, cross-fading from the last pose shown (after a fault)."""
         self.playing = self._start("guard", now_s, self.yaw_rad)
         self.state = State.GUARD
+
+    def defend(self, fit: choose.Fit, now_s: float) -> None:
+        """Play a defence fitted to a strike (``defence.choose``) from where the fighter is."""
+        self.playing = self._start(fit.cover.clip, now_s, self.yaw_rad, kind="defence")
+        offset = quat.apply(quat.yaw_rotation(self.yaw_rad), fit.offset_m)
+        end_s = self.playing.motion.duration_s
+        self._cover = Cover(now_s, fit.cover.fist, offset, fit.cover.cover_s, end_s)
+        self.state = State.DEFENDING
 
     def can_strike(self) -> str | None:
         """None if a strike may start now, else the reason it may not."""
@@ -333,6 +347,8 @@ class Fighter:
             now_s,
             settle=p.kind == "guard",
         )
+        if p.kind == "defence" and self._cover is not None:
+            pose = self._cover.apply(self.character.skeleton, pose, now_s)
         self._last_pose = pose  # without the flinch: fades start from the clips' poses
         pose = self._flinched(pose, now_s)
         self._shown = (now_s, pose)

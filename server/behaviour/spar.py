@@ -50,6 +50,7 @@ class SparWatch:
         self.counts: dict[int, SparCounts] = {}
         self._watch: dict[int, incoming.IncomingWatch] = {}
         self._touching: set[tuple[int, str]] = set()
+        self.threats: list[tuple[int, incoming.Threat]] = []  # new ones, for the defender
 
     def show(self, fid: int, shape: hits.BodyShape, gpos_m: NDArray[np.float64]) -> None:
         """Fighter ``fid``'s joints ``(J, 3)`` as this tick shows them."""
@@ -83,6 +84,7 @@ class SparWatch:
         threat = self._watch[fid].update(now, self.targets_m(fid))
         if threat is not None:
             self.counts[fid].incoming += 1
+            self.threats.append((fid, threat))
             out.append(_incoming_event(fid, threat))
         touched = self._touch(fid, now.limb, now.pos_m, world_vel)
         if touched is not None:

@@ -23,6 +23,7 @@ STATE_CODE = {
     State.STRIKING: wire.FighterState.STRIKING,
     State.RETRACTING: wire.FighterState.RETRACTING,
     State.HOLDING: wire.FighterState.HOLDING,
+    State.DEFENDING: wire.FighterState.DEFENDING,
 }
 
 

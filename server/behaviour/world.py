@@ -23,6 +23,7 @@ from sparring.protocol import frame as wire
 from sparring.protocol.messages import ORDERS, Event
 from sparring.server.behaviour import locomotion, views
 from sparring.server.behaviour.clips import ClipLibrary
+from sparring.server.behaviour.defending import Defender
 from sparring.server.behaviour.fighter import Fighter, State
 from sparring.server.behaviour.limbs import LimbHistory, TrackedLimbs
 from sparring.server.behaviour.spar import SparWatch
@@ -30,6 +31,7 @@ from sparring.server.behaviour.strike import PlanRequest, StrikePlan
 from sparring.server.behaviour.tracking import HeadState, HeadTracker
 from sparring.server.config import Config
 from sparring.server.defence import hits
+from sparring.server.defence.incoming import Threat
 from sparring.server.input.samples import MarkersSample, PoseSample
 from sparring.server.motion import quat
 from sparring.server.motion.characters import Character
@@ -84,6 +86,8 @@ class World:
         self.limbs = TrackedLimbs(cfg.tracking)
         self.head_history = LimbHistory()  # the user's body motion, taken out of a punch's
         self.spar = SparWatch()
+        spar = cfg.spar
+        self.defender = Defender(library, spar.difficulty, spar.seed) if spar.defend else None
         self._shapes: dict[str, hits.BodyShape] = {}
         hold_s = cfg.tracking.lost_after_s + cfg.tracking.guard_after_s
         self.fighters = {
@@ -127,7 +131,38 @@ class World:
             if event.kind == "fighter_hit" and event.fighter_id in self.fighters:
                 push = np.asarray(event.extra["direction"])
                 self.fighters[event.fighter_id].flinch(push, event.extra["zone"], sample.t_s)
+        while self.spar.threats:
+            self._consider_defence(*self.spar.threats.pop(0))
         return True
+
+    def _consider_defence(self, fid: int, threat: Threat) -> None:
+        f = self.fighters.get(fid)
+        if self.defender is None or f is None:
+            return
+        reason = "not in guard" if f.state != State.GUARD or fid in self._pending else None
+        reason = reason or self.defender.consider(fid, threat, f.character, f.root_m, f.yaw_rad)
+        if reason is not None:
+            extra = {"limb": threat.limb, "target": threat.target}
+            self._events.append(
+                Event("defence_skipped", threat.t_s, fighter_id=fid, reason=reason, extra=extra)
+            )
+
+    def _start_defence(self, fid: int, fighter: Fighter, now_s: float) -> None:
+        planned = None if self.defender is None else self.defender.due(fid, now_s)
+        if planned is None:
+            return
+        if fighter.state != State.GUARD or fid in self._pending:
+            extra: dict[str, Any] = {"limb": planned.limb}
+            self._events.append(Event("defence_skipped", now_s, fighter_id=fid,
+                                      reason="not in guard", extra=extra))  # fmt: skip
+            return
+        fighter.defend(planned.fit, now_s)
+        fit = planned.fit
+        started: dict[str, Any] = {
+            "clip": fit.cover.clip, "defence": fit.cover.defence, "limb": planned.limb,
+            "reaction_s": now_s - planned.seen_s, "fit_m": float(np.linalg.norm(fit.offset_m)),
+        }  # fmt: skip
+        self._events.append(Event("defence_started", now_s, fighter_id=fid, extra=started))
 
     def offer_markers(self, sample: MarkersSample) -> None:
         if sample.pos_m.shape[0]:
@@ -266,6 +301,7 @@ class World:
             self.frame_id = (self.frame_id + 1) % (1 << 32)
 
     def _tick_fighter(self, fid: int, fighter: Fighter, head: HeadState, now_s: float) -> None:
+        self._start_defence(fid, fighter, now_s)
         self._start_ready_strike(fid, fighter, now_s)
         self._swap_ready_replan(fid, fighter, now_s)
         for what in fighter.update(now_s, head, hold=fid in self._pending):

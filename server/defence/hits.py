@@ -5,7 +5,9 @@ the character's height; 1.75 m is the library actor): a head sphere above the ne
 trunk from hips to the top of the spine, upper arms, forearms, thighs and shins. A user's
 limb is a sphere (a fist ``LIMB_RADIUS_M``). A touch is the sphere meeting a capsule;
 ``zone`` says which: "head" and "trunk" are hits, "arm" is a blocked strike, "leg" a hit
-on the legs. Pure: joint positions in, touches out.
+on the legs. A sphere meeting an arm is blocked even where it also meets the body (a
+guarding forearm lies on the chest or by the face: the blow meets it first).
+Pure: joint positions in, touches out.
 """
 
 from __future__ import annotations
@@ -97,7 +99,9 @@ def touch(
     gaps = segment_distance(pos_m, gpos_m[shape.a], gpos_m[shape.b]) - shape.radius_m
     head_gap = float(np.linalg.norm(pos_m - head_centre(shape, gpos_m))) - shape.head_radius_m
     gaps = np.append(gaps, head_gap) - limb_radius_m
+    zones = (*shape.zones, "head")
+    arm = [g for g, z in zip(gaps, zones, strict=True) if z == "arm" and g <= 0.0]
+    if arm:  # a forearm held on the body is in front of it: the blow meets the arm first
+        return Touch("arm", float(-min(arm)))
     i = int(np.argmin(gaps))
-    if gaps[i] > 0.0:
-        return None
-    return Touch("head" if i == len(shape.zones) else shape.zones[i], float(-gaps[i]))
+    return None if gaps[i] > 0.0 else Touch(zones[i], float(-gaps[i]))

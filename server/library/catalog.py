@@ -15,7 +15,7 @@ from typing import Any
 from sparring.server.motion import bvh
 from sparring.server.motion.motion import Motion
 
-CLIP_TYPES = ("kick", "punch", "guard", "step")
+CLIP_TYPES = ("kick", "punch", "guard", "step", "defence")
 
 
 class CatalogError(ValueError):
@@ -47,6 +47,10 @@ class ClipInfo:
     strike_height_m: float | None = None
     strike_forward_m: float | None = None
     step_m: float | None = None
+    defence: str | None = None  # defences: "block", "slip", "duck"
+    zone: str | None = None  # what a defence covers: "head" or "trunk"
+    block_joint: str | None = None  # a block's arm (its fist joint)
+    cover_frame: int | None = None  # the frame a defence is in place
 
     def __post_init__(self) -> None:
         if self.type not in CLIP_TYPES:
@@ -76,6 +80,10 @@ def _info(doc: dict[str, Any]) -> ClipInfo:
         strike_height_m=doc.get("strike_height_m"),
         strike_forward_m=doc.get("strike_forward_m"),
         step_m=doc.get("step_m"),
+        defence=doc.get("defence"),
+        zone=doc.get("zone"),
+        block_joint=doc.get("block_joint"),
+        cover_frame=doc.get("cover_frame"),
     )
 
 

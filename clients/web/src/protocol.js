@@ -10,7 +10,7 @@ export const HEADER_BYTES = 64;
 export const FIGHTER_HEADER_BYTES = 20;
 export const JOINT_BYTES = 16;
 export const TRACKING = Object.freeze(['lost', 'ok']);
-export const STATES = Object.freeze(['guard', 'moving', 'striking', 'retracting', 'holding']);
+export const STATES = Object.freeze(['guard', 'moving', 'striking', 'retracting', 'holding', 'defending']);
 export const ORDERS = Object.freeze(['kick-left', 'kick-right', 'punch-left', 'punch-right']);
 
 const FLAG_HEAD_VALID = 0x01;

@@ -61,8 +61,9 @@ def clip_meta(name: str, clips: dict[str, KeyClip]) -> dict[str, Any]:
         return dict(clip.meta)
     meta = clip_meta(clip.mirror_of, clips)
     meta.update(clip.meta)
-    meta["strike_joint"] = swap_side_name(meta["strike_joint"])
-    meta["support_joint"] = swap_side_name(meta["support_joint"])
+    for key in ("strike_joint", "support_joint", "block_joint"):
+        if meta.get(key):
+            meta[key] = swap_side_name(meta[key])
     return meta
 
 

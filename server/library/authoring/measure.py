@@ -74,6 +74,17 @@ def _strike_fields(meta: dict[str, Any], tl: Timeline, motion: Motion) -> dict[s
     }
 
 
+def _defence_fields(meta: dict[str, Any], motion: Motion) -> dict[str, Any]:
+    """A defence's kind, covered zone, blocking arm and the frame it covers (is in place)."""
+    cover = round(float(meta["cover_s"]) / motion.frame_time_s)
+    return {
+        "strike_joint": None, "contact_frame": None, "support_joint": None,
+        "support_frames": None, "defence": meta["defence"], "zone": meta["zone"],
+        "block_joint": meta.get("block_joint"), "cover_frame": cover,
+        "cover_s": round(cover * motion.frame_time_s, 4),
+    }  # fmt: skip
+
+
 def annotation(name: str, meta: dict[str, Any], tl: Timeline, motion: Motion) -> dict[str, Any]:
     """The annotations.json entry of one clip."""
     entry: dict[str, Any] = {
@@ -86,6 +97,8 @@ def annotation(name: str, meta: dict[str, Any], tl: Timeline, motion: Motion) ->
     }
     if meta["type"] in ("kick", "punch"):
         entry.update(_strike_fields(meta, tl, motion))
+    elif meta["type"] == "defence":
+        entry.update(_defence_fields(meta, motion))
     else:
         entry.update(strike_joint=None, contact_frame=None, support_joint=None, support_frames=None)
     if "step_m" in meta:

@@ -1,0 +1,116 @@
+"""The fighter defends: an incoming strike of the user's answered by a fitted defence.
+
+``Defender`` takes each ``strike_incoming`` threat for a fighter and decides, by the
+difficulty level (1-5, ``DIFFICULTY``): whether to defend at all (a seeded draw against
+the level's share, so a session replays the same) and after what reaction time. The
+defence is chosen and fitted by ``defence.choose`` from the library's defence clips on
+the fighter's character, with the strike's path in the fighter's root frame; it starts
+on the first tick at or after detection + reaction (level 5: that very tick). A fighter
+defends from its guard only: while it steps or strikes the threat is let through, with
+that reason in the ``defence_skipped`` event.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sparring.server.behaviour.clips import ClipLibrary, anchored, on_character
+from sparring.server.defence import choose, hits
+from sparring.server.defence.incoming import Threat
+from sparring.server.motion import kinematics, quat
+from sparring.server.motion.characters import Character
+
+
+@dataclass(frozen=True)
+class Level:
+    """What a difficulty level changes: reaction time (s) and share of strikes defended."""
+
+    reaction_s: float
+    share: float
+
+
+DIFFICULTY = {
+    1: Level(0.20, 0.3),
+    2: Level(0.15, 0.5),
+    3: Level(0.10, 0.7),
+    4: Level(0.05, 0.85),
+    5: Level(0.0, 1.0),
+}
+
+
+def covers(library: ClipLibrary, character: Character) -> list[choose.Cover]:
+    """Every defence clip of ``library`` described on ``character`` at its cover frame."""
+    shape = hits.shape_of(character.skeleton.names, character.height_m)
+    out = []
+    for entry in library.defences():
+        motion = on_character(anchored(entry.motion), library.actor, character)
+        frame = int(entry.extra["cover_frame"])
+        gpos = kinematics.positions(motion)[frame]
+        fist = entry.extra.get("block_joint")
+        forearm = None
+        if fist:
+            elbow = gpos[character.skeleton.index(fist.replace("Fist", "ForeArm"))]
+            forearm = 0.5 * (elbow + gpos[character.skeleton.index(fist)])
+        out.append(choose.Cover(
+            entry.name, entry.extra["defence"], entry.extra["zone"], fist, forearm,
+            hits.head_centre(shape, gpos), frame * motion.frame_time_s,
+        ))  # fmt: skip
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Planned:
+    """A defence to start at ``start_s`` against the strike seen at ``seen_s``."""
+
+    fit: choose.Fit
+    seen_s: float
+    start_s: float
+    limb: str
+
+
+class Defender:
+    """Decides and schedules the fighters' defences (one at a time per fighter)."""
+
+    def __init__(self, library: ClipLibrary, level: int, seed: int = 0) -> None:
+        if level not in DIFFICULTY:
+            raise ValueError(f"difficulty must be one of {sorted(DIFFICULTY)}, got {level}")
+        self.library = library
+        self.level = DIFFICULTY[level]
+        self._rng = np.random.default_rng(seed)
+        self._covers: dict[str, list[choose.Cover]] = {}
+        self.planned: dict[int, Planned] = {}
+
+    def covers_of(self, character: Character) -> list[choose.Cover]:
+        if character.name not in self._covers:
+            self._covers[character.name] = covers(self.library, character)
+        return self._covers[character.name]
+
+    def consider(
+        self, fid: int, threat: Threat, character: Character, root_m: NDArray[np.float64],
+        yaw_rad: float,
+    ) -> str | None:  # fmt: skip
+        """Plan a defence against ``threat``; None, or why there will be none."""
+        if self._rng.random() >= self.level.share:
+            return "not defended at this difficulty"
+        to_root = quat.inv(quat.yaw_rotation(yaw_rad))
+        pos = quat.apply(to_root, threat.pos_m - root_m)
+        vel = quat.apply(to_root, threat.vel_m_s)
+        s = character.height_m / hits.ACTOR_HEIGHT_M
+        gap = (hits.HEAD_RADIUS_M * s) + hits.LIMB_RADIUS_M
+        fit = choose.choose(self.covers_of(character), threat.target, pos, vel, gap)
+        if fit is None:
+            return "no defence fits the strike's path"
+        start = threat.t_s + self.level.reaction_s
+        self.planned[fid] = Planned(fit, threat.t_s, start, threat.limb)
+        return None
+
+    def due(self, fid: int, now_s: float) -> Planned | None:
+        """The defence fighter ``fid`` should start now, if any (taken off the plan)."""
+        p = self.planned.get(fid)
+        if p is None or now_s + 1e-9 < p.start_s:
+            return None
+        del self.planned[fid]
+        return p
