@@ -266,15 +266,25 @@ class Fighter:
 
     def joint_world(self, joint: str, now_s: float) -> NDArray[np.float64]:
         """``(3,)`` world position of ``joint`` in the pose shown now, metres."""
-        root, lrot = self.pose(now_s)
+        return self._joint_in(self.pose(now_s), joint)
+
+    def joint_shown(self, joint: str, now_s: float) -> NDArray[np.float64]:
+        """``(3,)`` world position of ``joint`` in the pose last shown (or now), metres: for
+        views between ticks, which must not move the feet on (``pose`` does)."""
+        return self._joint_in(self._shown_pose(now_s), joint)
+
+    def _joint_in(self, pose: sampling.Pose, joint: str) -> NDArray[np.float64]:
         skel = self.character.skeleton
         lpos = skel.offsets_m.copy()
-        lpos[0] = root
-        return np.asarray(kinematics.forward(skel, lrot, lpos)[1][skel.index(joint)])
+        lpos[0] = pose[0]
+        return np.asarray(kinematics.forward(skel, pose[1], lpos)[1][skel.index(joint)])
+
+    def _shown_pose(self, now_s: float) -> sampling.Pose:
+        return self._last_pose if self._last_pose is not None else self.pose(now_s)
 
     def pose_root(self, now_s: float) -> sampling.Pose:
         """The pose last shown (or now), in this fighter's root frame."""
-        root, lrot = self._last_pose if self._last_pose is not None else self.pose(now_s)
+        root, lrot = self._shown_pose(now_s)
         lrot = lrot.copy()
         lrot[0] = quat.mul(quat.inv(quat.yaw_rotation(self.yaw_rad)), lrot[0])
         return self.to_root_frame(root), lrot

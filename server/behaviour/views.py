@@ -17,6 +17,10 @@ from sparring.server.motion import quat
 if TYPE_CHECKING:
     from sparring.server.behaviour.world import World
 
+#: The joint whose origin is a fighter's ``head_m`` in the state: the top of the neck, at
+#: about the jaw's height, where a punch at the head is aimed.
+HEAD_JOINT = "Head"
+
 STATE_CODE = {
     State.GUARD: wire.FighterState.GUARD,
     State.MOVING: wire.FighterState.MOVING,
@@ -62,7 +66,7 @@ def snapshot(world: World, now_s: float) -> dict[str, Any]:
             "id": fid, "state": f.state.value, "character": f.character.name,
             "generation": f.generation, "root_m": _vec(f.root_m), "yaw_rad": f.yaw_rad,
             "distance_m": distance, "height_m": f.character.height_m,
-            "preparing": world.preparing(fid),
+            "preparing": world.preparing(fid), "head_m": _vec(f.joint_shown(HEAD_JOINT, now_s)),
         })  # fmt: skip
     return {
         "server_time_s": now_s, "frame_id": world.frame_id, "tracking": head.tracking,
