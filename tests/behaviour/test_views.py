@@ -15,7 +15,8 @@ def _head_from_frame(skeleton: Skeleton, fighter: wire.FighterFrame) -> np.ndarr
     """The Head joint of a streamed pose, by forward kinematics as any client would do it."""
     lpos = skeleton.offsets_m.copy()
     lpos[0] = fighter.root_position_m
-    gpos = kinematics.forward(skeleton, fighter.local_rotations, lpos)[1]
+    lrot = np.asarray(fighter.local_rotations, dtype=np.float64)
+    gpos = kinematics.forward(skeleton, lrot, lpos)[1]
     return np.asarray(gpos[skeleton.index("Head")])
 
 
@@ -38,10 +39,10 @@ def test_reading_the_state_between_ticks_changes_no_pose() -> None:
     user = still((0.2, 1.6, -0.1))
     for k in range(round(2.5 / DT)):
         t0, t1 = k * DT, (k + 1) * DT
-        a = run(quiet, user, t0, t1)[0]
-        b = run(read, user, t0, t1)[0]
+        a, b = run(quiet, user, t0, t1)[0], run(read, user, t0, t1)[0]
+        assert isinstance(a, wire.Frame) and isinstance(b, wire.Frame)
         views.snapshot(read, t0 + 0.3 * DT)
         views.snapshot(read, t0 + 0.7 * DT)
-        for fa, fb in zip(a.fighters, b.fighters, strict=True):  # type: ignore[attr-defined]
+        for fa, fb in zip(a.fighters, b.fighters, strict=True):
             np.testing.assert_array_equal(fa.local_rotations, fb.local_rotations)
             np.testing.assert_array_equal(fa.root_position_m, fb.root_position_m)
