@@ -22,8 +22,9 @@ Ground truth per punch (``Punch``, times on the replay's clock, seconds from its
 
 - ``start_s``: the hand leaves the guard (speed 0, rising).
 - ``onset_s``: the first time after ``start_s`` at which the hand's world speed reaches
-  ``ONSET_SPEED_M_S`` (0.2 m/s). Before it, since the previous punch ended, the hand rests
-  in the guard, moving only with the head's sway (under 0.05 m/s).
+  ``ONSET_SPEED_M_S`` (0.2 m/s), solved exactly on the stroke's profile (a few ms after
+  ``start_s``). Before it, since the previous punch ended, the hand rests in the guard,
+  moving only with the head's sway (under 0.05 m/s).
 - ``peak_s``: the stroke's peak speed, ``speed_m_s``.
 - ``contact_s``: the first time the hand's path comes closest to ``target_m``, and
   ``closest_m`` that distance (0 when ``reaches``; the end of the way out for a straight
@@ -70,7 +71,9 @@ class Settings:
     """The attacker's choices: ``speed_m_s`` None draws each punch's in ``SPEED_RANGE_M_S``."""
 
     seed: int = 0
-    place_m: tuple[float, float] = (0.0, 0.0)
+    # Off the room's centre: the server places the fighter 2 m away towards the centre, and
+    # from the centre itself that side would be chosen by the sway's first few millimetres.
+    place_m: tuple[float, float] = (0.0, -0.4)
     head_height_m: float = 1.65
     speed_m_s: float | None = None
     reach_m: float = REACH_M
@@ -126,6 +129,11 @@ class Punch:
         return self.stroke.start_s + 0.5 * self.stroke.duration_s
 
     @property
+    def start_distance_m(self) -> float:
+        """From the fist in its guard to the target when the punch starts."""
+        return float(np.linalg.norm(self.target_m - self.stroke.points_m[0]))
+
+    @property
     def return_s(self) -> float:
         return self.stroke.end_s + HOLD_S
 
@@ -154,7 +162,7 @@ class Punch:
             "contact_s": self.contact_s, "end_s": self.end_s, "closest_m": self.closest_m,
             "reaches": self.reaches, "target_m": self.target_m.tolist(),
             "start_m": start.tolist(), "reach_end_m": self.stroke.points_m[-1].tolist(),
-            "start_distance_m": float(np.linalg.norm(self.target_m - start)),
+            "start_distance_m": self.start_distance_m,
         }  # fmt: skip
 
 
