@@ -286,11 +286,21 @@ class Fighter:
 
     def joints_world(self, now_s: float) -> NDArray[np.float64]:
         """``(J, 3)`` world positions of every joint in the pose shown now, metres."""
-        root, lrot = self.pose(now_s)
+        return self._joints_in(self.pose(now_s))
+
+    def joint_shown(self, joint: str, now_s: float) -> NDArray[np.float64]:
+        """``(3,)`` world position of ``joint`` in the pose last shown (or now), metres: for
+        views between ticks, which must not move the feet on (``pose`` does)."""
+        return self._joints_in(self._shown_pose(now_s))[self.character.skeleton.index(joint)]
+
+    def _joints_in(self, pose: sampling.Pose) -> NDArray[np.float64]:
         skel = self.character.skeleton
         lpos = skel.offsets_m.copy()
-        lpos[0] = root
-        return np.asarray(kinematics.forward(skel, lrot, lpos)[1])
+        lpos[0] = pose[0]
+        return np.asarray(kinematics.forward(skel, pose[1], lpos)[1])
+
+    def _shown_pose(self, now_s: float) -> sampling.Pose:
+        return self._last_pose if self._last_pose is not None else self.pose(now_s)
 
     def flinch(self, push_m: NDArray[np.float64], zone: str, now_s: float) -> None:
         """Hit at ``now_s`` on ``zone`` by a blow moving along ``push_m`` (world): the upper
@@ -300,7 +310,7 @@ class Fighter:
 
     def pose_root(self, now_s: float) -> sampling.Pose:
         """The pose last shown (or now), in this fighter's root frame."""
-        root, lrot = self._last_pose if self._last_pose is not None else self.pose(now_s)
+        root, lrot = self._shown_pose(now_s)
         lrot = lrot.copy()
         lrot[0] = quat.mul(quat.inv(quat.yaw_rotation(self.yaw_rad)), lrot[0])
         return self.to_root_frame(root), lrot

@@ -17,6 +17,10 @@ from sparring.server.motion import quat
 if TYPE_CHECKING:
     from sparring.server.behaviour.world import World
 
+#: The joint whose origin is a fighter's ``head_m`` in the state: the top of the neck, at
+#: about the jaw's height, where a punch at the head is aimed.
+HEAD_JOINT = "Head"
+
 STATE_CODE = {
     State.GUARD: wire.FighterState.GUARD,
     State.MOVING: wire.FighterState.MOVING,
@@ -63,7 +67,7 @@ def snapshot(world: World, now_s: float) -> dict[str, Any]:
             "id": fid, "state": f.state.value, "character": f.character.name,
             "generation": f.generation, "root_m": _vec(f.root_m), "yaw_rad": f.yaw_rad,
             "distance_m": distance, "height_m": f.character.height_m,
-            "preparing": world.preparing(fid),
+            "preparing": world.preparing(fid), "head_m": _vec(f.joint_shown(HEAD_JOINT, now_s)),
             "spar": world.spar.counts[fid].summary() if fid in world.spar.counts else None,
         })  # fmt: skip
     return {
