@@ -1,0 +1,170 @@
+"""The fighter defends: punches at 6 m/s from 0.6 m, blocked or evaded, on every character.
+
+The user stands in front of the fighter and throws twelve straight punches (either hand;
+at the head and at the trunk; on the target's line and 8 cm to either side), a second
+apart, as 120 Hz samples between 60 Hz ticks. A punch is defended when no blow lands:
+its fist meets a forearm (``strike_blocked``) or its path stays 5 cm clear of the head
+and trunk. What the fighter played is read back as a body (forward kinematics,
+``sparring.server.quality``), as every motion it plays must be.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from sparring.server.behaviour.world import World
+from sparring.server.defence import hits
+from sparring.server.input.samples import PoseSample
+from sparring.server.motion import characters
+from sparring.server.motion.motion import Motion
+from sparring.server.quality import figures
+from tests.behaviour.test_world import DT, Q, make_world, settle, still
+from tests.defence.punches import punch
+
+HEAD = np.array([0.0, 1.6, 1.2])
+PUNCHES = [(h, z, x) for h in ("hand_right", "hand_left") for z in (0, 1) for x in (-0.08, 0, 0.08)]
+NAMES = sorted(characters.library())
+CLEAR_M = 0.05
+REST = HEAD + np.array([0.3, -0.7, 0.0])  # a hand down by the hip
+
+
+@dataclass
+class Outcome:
+    limb: str
+    events: list
+    onset_s: float
+    clear: bool  # the path stayed CLEAR_M off the head and trunk (forearms aside)
+
+    def kinds(self) -> list[str]:
+        return [e.kind for e in self.events]
+
+    @property
+    def defended(self) -> bool:
+        landed = "fighter_hit" in self.kinds()
+        return not landed and ("strike_blocked" in self.kinds() or self.clear)
+
+
+@dataclass
+class Session:
+    outcomes: list[Outcome]
+    played: Motion
+
+
+def _clear(world: World, pos: np.ndarray) -> bool:
+    f = world.fighters[0]
+    shape = hits.shape_of(f.character.skeleton.names, f.character.height_m)
+    found = hits.touch(shape, f.joints_world(world_time(world)), pos, hits.LIMB_RADIUS_M + CLEAR_M)
+    return found is None or found.zone == "arm"
+
+
+def world_time(world: World) -> float:
+    return float(world.frame_id - 1) * DT
+
+
+class _Player:
+    """Feeds the head at the tick rate and a limb at 120 Hz; keeps every shown pose."""
+
+    def __init__(self, world: World, t0: float) -> None:
+        self.world, self.k = world, round(t0 / DT)
+        self.roots: list[np.ndarray] = []
+        self.lrots: list[np.ndarray] = []
+
+    def until(self, t_s: float) -> list:
+        events = []
+        while self.k * DT <= t_s:
+            t = self.k * DT
+            self.world.offer_sample(PoseSample("head", t, HEAD, Q, "osc"))
+            events += self.world.tick(t).events
+            root, lrot = self.world.fighters[0].pose(t)
+            self.roots.append(root)
+            self.lrots.append(lrot)
+            self.k += 1
+        return events
+
+
+def _throw(player: _Player, t0: float, limb: str, zone: int, lateral_m: float) -> Outcome:
+    world = player.world
+    target = world.spar.targets_m(0)[zone]
+    across = np.cross([0.0, 1.0, 0.0], (target - HEAD) * [1, 0, 1])
+    aim = target + lateral_m * across / np.linalg.norm(across)
+    d = (aim - HEAD) * [1, 0, 1]
+    d /= np.linalg.norm(d)
+    t, pos, onset = punch(aim - 0.6 * d, aim + 0.1 * d, 6.0, begin_s=0.1, hold_s=0.4)
+    events, clear = [], True
+    for ti, p in zip(t0 + t, pos, strict=True):
+        events += player.until(float(ti))
+        world.offer_sample(PoseSample(limb, float(ti), p, Q, "osc"))
+        clear = clear and _clear(world, p)
+    events += player.until(t0 + t[-1] + 0.5)  # the fighter back in guard
+    world.offer_sample(PoseSample(limb, t0 + t[-1] + 0.5, REST, Q, "osc"))
+    return Outcome(limb, events, t0 + onset, clear)
+
+
+@functools.cache
+def session(name: str, difficulty: int) -> Session:
+    world = make_world(fighters=[{"id": 0, "character": name}], spar={"difficulty": difficulty})
+    settle(world, still(tuple(HEAD)))
+    player = _Player(world, 6.0)
+    for limb in ("hand_right", "hand_left"):  # both hands seen, down by the hips
+        world.offer_sample(PoseSample(limb, 6.0, REST, Q, "osc"))
+    player.until(6.0)
+    outcomes, t0 = [], 6.1
+    for limb, zone, lateral in PUNCHES:
+        outcomes.append(_throw(player, t0, limb, zone, lateral))
+        t0 = player.k * DT + 0.3
+    skel = world.fighters[0].character.skeleton
+    played = Motion.from_root(skel, np.array(player.roots), np.array(player.lrots), DT)
+    return Session(outcomes, played)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_at_difficulty_5_nine_punches_in_ten_are_blocked_or_evaded(name: str) -> None:
+    outcomes = session(name, 5).outcomes
+    defended = [o.defended for o in outcomes]
+    assert np.mean(defended) >= 0.9, [(o.limb, o.kinds()) for o in outcomes]
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_each_punch_is_seen_within_50_ms_and_answered_on_the_next_tick(name: str) -> None:
+    for o in session(name, 5).outcomes:
+        seen = [e for e in o.events if e.kind == "strike_incoming"]
+        assert len(seen) == 1, o.kinds()
+        assert 0.0 < seen[0].t_s - o.onset_s <= 0.05
+        started = [e for e in o.events if e.kind == "defence_started"]
+        if started:  # else defence_skipped says why
+            assert started[0].t_s - seen[0].t_s <= DT + 1e-9
+            assert started[0].extra["reaction_s"] == pytest.approx(started[0].t_s - seen[0].t_s)
+        else:
+            assert "defence_skipped" in o.kinds(), o.kinds()
+
+
+def test_at_difficulty_1_clearly_fewer_are_defended() -> None:
+    for name in ("master", "kid"):
+        top = np.mean([o.defended for o in session(name, 5).outcomes])
+        low = np.mean([o.defended for o in session(name, 1).outcomes])
+        assert low <= top - 0.4, (name, low, top)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_hits_and_blocks_are_counted_once_per_punch(name: str) -> None:
+    for o in session(name, 5).outcomes + session(name, 1).outcomes if name == "master" else []:
+        landed = [e for e in o.events if e.kind in ("fighter_hit", "strike_blocked")]
+        assert len(landed) <= 1, o.kinds()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_defending_is_a_body(name: str) -> None:
+    """Blocks, slips, ducks and flinches, read back as a body: feet still, nothing too fast,
+    no joint under the floor, elbows and knees keep their bend."""
+    q = figures.measure_motion(session(name, 5).played)
+    assert q.worst_skating_m <= 0.01, q.skating_m
+    assert q.lowest_joint_m >= -0.01, (q.lowest_joint, q.lowest_frame)
+    assert q.pelvis_ratio >= 0.7
+    assert q.peak_joint_speed_m_s <= 15.0, (q.fastest_joint, q.peak_joint_speed_m_s)
+    assert q.root_speed_m_s <= 4.0
+    assert q.bone_change_m < 1e-9
+    assert q.n_flips == 0, q.flips
