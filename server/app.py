@@ -42,6 +42,7 @@ from sparring.server.input.rejects import RejectCounter
 from sparring.server.input.samples import CharacterCommand, MarkersSample, OrderCommand, PoseSample
 from sparring.server.input.sources import SourceStats
 from sparring.server.input.vrpn import VrpnTrackerClient
+from sparring.server.input.xr_input import XrInput
 from sparring.server.motion.characters import Character
 from sparring.server.output.api import create_app
 from sparring.server.output.bodies import BodyCache
@@ -82,6 +83,7 @@ class Server:
         self.cfg = cfg
         self._bound = bound
         self.token = cfg.token or secrets.token_urlsafe(18)
+        self.tracker_token = cfg.tracker_token or secrets.token_urlsafe(18)
         self._t0 = time.monotonic()
         self.rejects = RejectCounter()
         self.planning = PlanningWorker(cfg, planner)
@@ -111,6 +113,8 @@ class Server:
         self.osc_port: int | None = None
         self.dtrack_port: int | None = None
         self.sources: list[SourceStats] = []  # each edge's own, in /api/health
+        self.xr = XrInput(self.on_sample, self.rejects, head_body=cfg.tracking.head_body,
+                          clock=self.now_s)  # fmt: skip
         self._head_sample_s: float | None = None
 
     def now_s(self) -> float:
@@ -350,6 +354,7 @@ class Server:
             await vrpn.start()
             self._edges.append(vrpn)
             self.sources.append(vrpn.stats)
+        self.sources.append(self.xr.stats)  # /ws/tracker, served by the web app
 
     async def _replay(self) -> None:
         """The simulated user (a source of its own): real OSC datagrams to our own port, or

@@ -37,6 +37,11 @@ def _configure(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--token", help="supervisor token (default: $SPARRING_TOKEN or generated)")
     p.add_argument(
+        "--tracker-token",
+        help="the headset tracker's token (/ws/tracker; default: $SPARRING_TRACKER_TOKEN or "
+        "generated)",
+    )
+    p.add_argument(
         "--replay",
         dest="replay",
         action="store_true",
@@ -63,6 +68,7 @@ def load_config(args: argparse.Namespace) -> config.Config:
         "rate_hz": args.rate_hz,
         "gc": args.gc,
         "token": args.token,
+        "tracker_token": args.tracker_token,
         "replay": args.replay,
         "vrpn": tuple(args.vrpn) if args.vrpn else None,
         "record_dir": args.record_dir,
@@ -80,6 +86,7 @@ def _announce(cfg: config.Config, running: app.Running) -> None:
     print(f"Sparring is running at {running.server.cfg.rate_hz:g} Hz", flush=True)
     print(f"  viewer:     {base}/", flush=True)
     print(f"  supervisor: {base}/supervisor?token={running.server.token}", flush=True)
+    print(f"  headset:    {base}/?tracker_token={running.server.tracker_token}", flush=True)
     if running.server.osc_port:
         print(f"  OSC in:     udp {cfg.host}:{running.server.osc_port}", flush=True)
     if running.server.dtrack_port:

@@ -80,6 +80,10 @@ class Config:
     replay: bool | None = None  # simulated user; None: on only when no tracker is configured
     replay_rate_hz: float = 120.0
     token: str | None = None  # supervisor token; None: generated at start
+    # The headset tracker's token (/ws/tracker; the supervisor token is accepted there too);
+    # None: generated at start. It lets a page send the user's poses, nothing else.
+    tracker_token: str | None = None
+    tracker_rate_hz: float = 150.0  # /ws/tracker messages a client may send a second
     osc_order_sources: tuple[str, ...] = ("127.0.0.0/8", "::1/128")
     max_body_bytes: int = 16384
     # Connections held at once on the HTTP port (viewers, supervisors, API calls); 0: the
@@ -108,6 +112,8 @@ class Config:
             port = getattr(self, name)
             if not 0 <= port <= 65535:
                 raise ConfigError(f"{name} must be a port number, got {port}")
+        if not 1.0 <= self.tracker_rate_hz <= 1000.0:
+            raise ConfigError(f"tracker_rate_hz must be in 1..1000, got {self.tracker_rate_hz}")
         if self.max_connections < 0:
             raise ConfigError(f"max_connections must be >= 0, got {self.max_connections}")
         if not (self.header_timeout_s > 0 and self.keep_alive_s >= 1):

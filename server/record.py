@@ -121,9 +121,9 @@ class SessionLog:
 
 
 def header_config(cfg: Config) -> dict[str, Any]:
-    """The configuration as logged: everything a replay needs, never the supervisor token."""
+    """The configuration as logged: everything a replay needs, never a token."""
     values = dataclasses.asdict(cfg)
-    del values["token"]
+    del values["token"], values["tracker_token"]
     return values
 
 

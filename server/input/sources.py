@@ -1,11 +1,12 @@
 """SourceStats: what one input source has done, kept by its edge, shown by ``/api/health``.
 
-Each edge (OSC, DTrack, each VRPN tracker, the simulated user) owns one and updates it as
-packets arrive: a few integer and float assignments, no lock (edges run on the event
-loop). "connected" means what can be known of the source: a UDP edge is connected while
-its port is bound (UDP has no session), a VRPN tracker while its TCP session is up after
-the handshake, the simulated user while it runs. Rejects are counted here per source as
-well as in the RejectCounter by reason, so two VRPN trackers are told apart.
+Each edge (OSC, DTrack, each VRPN tracker, the headset tracker, the simulated user) owns
+one and updates it as packets arrive: a few integer and float assignments, no lock (edges
+run on the event loop). "connected" means what can be known of the source: a UDP edge is
+connected while its port is bound (UDP has no session), a VRPN tracker while its TCP
+session is up after the handshake, the headset tracker ("xr") while an authenticated
+``/ws/tracker`` socket is open, the simulated user while it runs. Rejects are counted here
+per source as well as in the RejectCounter by reason, so two VRPN trackers are told apart.
 """
 
 from __future__ import annotations
@@ -13,17 +14,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Literal
 
-Transport = Literal["udp", "tcp", "internal"]
+Transport = Literal["udp", "tcp", "websocket", "internal"]
 
 
 @dataclass
 class SourceStats:
     """One source's counters; times are in the clock its edge was given (server seconds)."""
 
-    name: str  # "osc", "dtrack", "vrpn Head0@host:3883", "replay"
+    name: str  # "osc", "dtrack", "vrpn Head0@host:3883", "xr", "replay"
     transport: Transport
     connected: bool = False
-    packets: int = 0  # datagrams (UDP), messages (VRPN) or samples (replay) received
+    packets: int = 0  # datagrams (UDP), messages (VRPN, WebSocket) or samples (replay)
     rejected: int = 0  # inputs refused (a bundle may hold several)
     last_packet_s: float | None = None
 

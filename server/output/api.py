@@ -4,8 +4,9 @@ Handlers parse and hand requests to the tick (``Server.request``); they never to
 the world themselves. Supervisor actions need the token (``Authorization: Bearer``;
 on the supervisor WebSocket, the header or a first ``{"type": "auth"}`` message).
 Bad input is answered with a reason and counted in ``server.rejects`` per source
-("http", "supervisor", "viewer"), shown at ``GET /api/health``; see ``security`` and
-``limits`` for the origin rule, body size limit and WebSocket rate limit.
+("http", "supervisor", "viewer", "xr": the headset tracker's ``/ws/tracker``), shown at
+``GET /api/health``; see ``security`` and ``limits`` for the origin rule, body size limit
+and WebSocket rate limit, ``tracker`` for the headset tracker's rules.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from sparring import clients
 from sparring.server import health
-from sparring.server.output import sockets
+from sparring.server.output import sockets, tracker
 from sparring.server.output.bodies import LODS
 from sparring.server.output.connections import ConnectionGuard
 from sparring.server.output.hosts import WILDCARDS, AllowedHosts, allowed_hosts
@@ -177,6 +178,10 @@ def create_app(server: Server, connections: ConnectionGuard | None = None) -> Fa
     @app.websocket("/ws/supervisor")
     async def ws_supervisor(ws: WebSocket) -> None:
         await sockets.serve_supervisor(server, ws)
+
+    @app.websocket("/ws/tracker")
+    async def ws_tracker(ws: WebSocket) -> None:
+        await tracker.serve_tracker(server, ws)
 
     _mount_clients(app)
     return app

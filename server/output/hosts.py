@@ -25,7 +25,7 @@ from starlette.middleware.trustedhost import TrustedHostMiddleware
 
 from sparring.server.config import Config
 from sparring.server.output.limits import ASGIApp, Receive, Scope, Send
-from sparring.server.output.security import header
+from sparring.server.output.security import header, websocket_source
 
 WILDCARDS = ("", "0.0.0.0", "::")
 _PASSED = "sparring.host_ok"  # set in the scope by the inner app: the host was allowed
@@ -99,7 +99,7 @@ class AllowedHosts:
         path = str(scope.get("path", ""))
         source = "http"
         if scope["type"] == "websocket":
-            source = "supervisor" if path.startswith("/ws/supervisor") else "viewer"
+            source = websocket_source(path)
         self.on_reject(source, "bad-host", f"Host {_host(scope)[:100]!r} {path[:100]}")
 
 

@@ -2,7 +2,8 @@
 
 - The token is compared in constant time; HTTP carries it as ``Authorization: Bearer``
   (scheme case-insensitive, RFC 9110), the supervisor WebSocket as that header or in a
-  ``{"type": "auth"}`` message.
+  ``{"type": "auth"}`` message. The headset tracker's WebSocket takes its own token (or
+  the supervisor's) the same two ways (``tracker.py``).
 - Cross-origin requests are refused outright (403, no ``Access-Control-Allow-*``
   headers), WebSocket handshakes included: browsers do not apply CORS to WebSockets, so
   without this check any page the supervisor visits could open ``/ws/supervisor``.
@@ -54,6 +55,13 @@ def bearer_ok(expected: str, authorization: str | None) -> bool:
     return scheme.lower() == "bearer" and token_matches(expected, credential.strip())
 
 
+def websocket_source(path: str) -> str:
+    """The reject source a WebSocket handshake on ``path`` is counted under."""
+    if path.startswith("/ws/supervisor"):
+        return "supervisor"
+    return "xr" if path.startswith("/ws/tracker") else "viewer"
+
+
 def header(scope: Scope, name: bytes) -> str | None:
     for key, value in scope.get("headers", ()):
         if key == name:
@@ -102,8 +110,7 @@ class SameOrigin:
     async def _refuse(self, scope: Scope, send: Send, origin: str) -> None:
         path = str(scope.get("path", ""))
         if scope["type"] == "websocket":
-            source = "supervisor" if path.startswith("/ws/supervisor") else "viewer"
-            self.on_reject(source, "cross-origin", origin)
+            self.on_reject(websocket_source(path), "cross-origin", origin)
             await send({"type": "websocket.close", "code": 1008})
             return
         self.on_reject("http", "cross-origin", f"{origin} {path}")

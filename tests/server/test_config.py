@@ -33,6 +33,7 @@ def test_precedence_file_then_environment_then_flags(tmp_path: Path) -> None:
     [
         ("osc_prot = 1\n", "unknown key(s) osc_prot"),
         ("rate_hz = 0\n", "rate_hz must be in 1..1000"),
+        ("tracker_rate_hz = 0\n", "tracker_rate_hz must be in 1..1000"),
         ("http_port = 70000\n", "http_port must be a port number"),
         ("[tracking]\nlost_after = 1\n", "tracking.lost_after"),
         ("[[fighters]]\nid = 0\n[[fighters]]\nid = 0\n", "fighter ids must be unique"),

@@ -12,6 +12,7 @@ from sparring.bench.live import running
 from sparring.server import config, record
 
 TOKEN = "do-not-write-me-7f3a"
+TRACKER_TOKEN = "nor-me-either-91c2"
 
 
 def _mode(path: Path) -> int:
@@ -19,7 +20,7 @@ def _mode(path: Path) -> int:
 
 
 def _session(folder: Path) -> Path:
-    with running(record_dir=str(folder), token=TOKEN) as live:
+    with running(record_dir=str(folder), token=TOKEN, tracker_token=TRACKER_TOKEN) as live:
         r = httpx.post(
             f"http://127.0.0.1:{live.http_port}/api/character",
             json={"name": "kid"},
@@ -34,8 +35,10 @@ def test_the_token_is_not_in_the_session_log_and_the_log_is_private(tmp_path: Pa
     folder = tmp_path / "state" / "sessions"  # made by the server
     log = _session(folder)
     assert TOKEN.encode() not in log.read_bytes()
+    assert TRACKER_TOKEN.encode() not in log.read_bytes()
     header = next(iter(record.read(log)))
     assert "token" not in header["config"] and header["config"]["http_port"] == 0
+    assert "tracker_token" not in header["config"]
     assert _mode(log) == 0o600 and _mode(folder) == 0o700
     assert [r["value"] for r in record.read(log) if r["k"] == "character"] == ["kid"]
 
