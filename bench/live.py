@@ -166,11 +166,16 @@ def subprocess_server(
         _wait_healthy(proc, http, timeout_s)
         yield Remote(proc, http, osc, dtrack)
     finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        terminate(proc)
+
+
+def terminate(proc: subprocess.Popen[Any], timeout_s: float = 10.0) -> None:
+    """Ask a process to stop (SIGTERM); kill it if it has not within ``timeout_s``."""
+    proc.terminate()
+    try:
+        proc.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
 
 
 def _wait_healthy(proc: subprocess.Popen[bytes], port: int, timeout_s: float) -> None:

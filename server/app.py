@@ -114,7 +114,8 @@ class Server:
         self.dtrack_port: int | None = None
         self.sources: list[SourceStats] = []  # each edge's own, in /api/health
         self.xr = XrInput(self.on_sample, self.rejects, head_body=cfg.tracking.head_body,
-                          clock=self.now_s)  # fmt: skip
+                          clock=self.now_s, on_tracker=self._headset_came)  # fmt: skip
+        self._simulated: asyncio.Task[None] | None = None
         self._head_sample_s: float | None = None
 
     def now_s(self) -> float:
@@ -307,7 +308,8 @@ class Server:
         self.gc_watch.install()
         self._tasks.append(asyncio.create_task(self._tick_loop(), name="tick"))
         if self.cfg.replay_enabled:
-            self._tasks.append(asyncio.create_task(self._replay(), name="replay"))
+            self._simulated = asyncio.create_task(self._replay(), name="replay")
+            self._tasks.append(self._simulated)
 
     async def _start_edges(self) -> None:
         cfg, t = self.cfg, self.cfg.tracking
@@ -355,6 +357,13 @@ class Server:
             self._edges.append(vrpn)
             self.sources.append(vrpn.stats)
         self.sources.append(self.xr.stats)  # /ws/tracker, served by the web app
+
+    def _headset_came(self) -> None:
+        """A headset tracker connected: a simulated user on by default (no ``--replay``) stops
+        for good, or the head tracker would keep it, the source in use, over the headset."""
+        if self.cfg.replay is None and self._simulated is not None and not self._simulated.done():
+            logger.info("a headset tracker connected: the simulated user stops")
+            self._simulated.cancel()
 
     async def _replay(self) -> None:
         """The simulated user (a source of its own): real OSC datagrams to our own port, or

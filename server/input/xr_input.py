@@ -38,7 +38,9 @@ class XrInput:
         *,
         head_body: str,
         clock: Callable[[], float],
+        on_tracker: Callable[[], None] | None = None,
     ) -> None:
+        """``on_tracker``: called each time a socket becomes the tracker."""
         self.on_sample = on_sample
         self.rejects = rejects
         self.clock = clock
@@ -46,11 +48,14 @@ class XrInput:
         self.stats = SourceStats(xr.SOURCE, "websocket")
         self.tracker: object | None = None  # the socket sending now
         self.limiter = RateLimiter()
+        self.on_tracker = on_tracker
 
     def take_over(self, socket: object) -> None:
         """``socket`` is the tracker from now on (the one before it is told on its next send)."""
         self.tracker = socket
         self.stats.connected = True
+        if self.on_tracker is not None:
+            self.on_tracker()
 
     def release(self, socket: object) -> None:
         """``socket`` closed: no tracker, unless another has taken over meanwhile."""

@@ -180,3 +180,17 @@ def test_a_foreign_page_cannot_open_the_tracker(live: Live) -> None:
         _open(live, origin="http://evil.example")
     assert info.value.response.status_code == 403
     assert _rejects(live)["cross-origin"] == before + 1
+
+
+def test_the_default_simulated_user_stops_when_a_headset_connects() -> None:
+    with running(replay=None, tracker_token=TRACKER_TOKEN) as simulated:
+        assert _until("the simulated user", lambda: _replay_running(simulated))
+        with _authed(simulated) as ws:
+            assert _until("the simulated user to stop", lambda: not _replay_running(simulated))
+            _send_poses(ws, [0.6, 1.6, -0.2], n=40)  # the other source's grace: lost_after_s / 2
+            _until("the headset's head", lambda: _head_near(simulated, [0.6, 1.6, -0.2]))
+
+
+def _replay_running(live: Live) -> bool:
+    (replay,) = [s for s in _get(live, "/api/health")["inputs"] if s["name"] == "replay"]
+    return bool(replay["connected"])

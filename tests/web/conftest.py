@@ -14,10 +14,12 @@ import re
 import shutil
 import socket
 import subprocess
+import tempfile
 import threading
 import time
 import urllib.request
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,6 +27,9 @@ from typing import Any
 import numpy as np
 import pytest
 from playwright.sync_api import Browser, Page, sync_playwright
+
+from sparring.bench.live import terminate
+from tests.server import serve_process
 
 REPO = Path(__file__).resolve().parents[2]
 OUT = REPO / "test-output" / "web"
@@ -82,30 +87,34 @@ class Running:
             return json.loads(r.read())
 
 
-@pytest.fixture(scope="session")
-def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Running]:
+@contextmanager
+def serving(log_name: str, *args: str) -> Iterator[Running]:
+    """``sparring serve`` on free ports, with the two walls and the known supervisor token, and
+    ``args``; this checkout's code (the venv's editable install may point at another tree)."""
     OUT.mkdir(parents=True, exist_ok=True)
-    cfg = tmp_path_factory.mktemp("web") / "sparring.toml"
-    cfg.write_text(_toml_walls([FRONT, SLANTED]), encoding="utf-8")
-    cmd = [
-        str(REPO / ".venv" / "bin" / "sparring"), "serve", "--config", str(cfg),
-        "--http-port", "0", "--osc-port", str(_free_udp_port()), "--dtrack-port", "0",
-        "--token", TOKEN, "--replay",
-    ]  # fmt: skip
-    log = (OUT / "server.log").open("w")
-    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=log, text=True)
-    try:
-        base = _wait_for_url(proc)
-        running = Running(base, TOKEN, {w["name"]: w for w in (FRONT, SLANTED)})
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = Path(tmp) / "sparring.toml"
+        cfg.write_text(_toml_walls([FRONT, SLANTED]), encoding="utf-8")
+        cmd = [
+            *serve_process.command(), "--config", str(cfg), "--http-port", "0",
+            "--osc-port", str(_free_udp_port()), "--dtrack-port", "0", "--token", TOKEN, *args,
+        ]  # fmt: skip
+        with (OUT / log_name).open("w") as log:
+            proc = subprocess.Popen(
+                cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=log, text=True,
+                env=serve_process.environment(),
+            )  # fmt: skip
+            try:
+                yield Running(_wait_for_url(proc), TOKEN, {w["name"]: w for w in (FRONT, SLANTED)})
+            finally:
+                terminate(proc)
+
+
+@pytest.fixture(scope="session")
+def server() -> Iterator[Running]:
+    with serving("server.log", "--replay") as running:
         wait_until(lambda: running.get("/api/state")["tracking"] == "ok", 15, "head tracking ok")
         yield running
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-        log.close()
 
 
 def _wait_for_url(proc: subprocess.Popen[str]) -> str:
@@ -145,8 +154,9 @@ def browser() -> Iterator[Browser]:
         b.close()
 
 
-@pytest.fixture
-def open_page(browser: Browser, server: Running) -> Iterator[Callable[..., Page]]:
+@contextmanager
+def pages(browser: Browser, base: str) -> Iterator[Callable[..., Page]]:
+    """Open pages of the server at ``base``, each in a context of its own (closed after)."""
     contexts = []
 
     def opener(path: str, width: int = 960, height: int = 540) -> Page:
@@ -155,13 +165,21 @@ def open_page(browser: Browser, server: Running) -> Iterator[Callable[..., Page]
         page = ctx.new_page()
         errors: list[str] = []
         page.on("pageerror", lambda e: errors.append(str(e)))
-        page.goto(server.base + path)
+        page.goto(base + path)
         page.errors = errors  # type: ignore[attr-defined]
         return page
 
-    yield opener
-    for ctx in contexts:
-        ctx.close()
+    try:
+        yield opener
+    finally:
+        for ctx in contexts:
+            ctx.close()
+
+
+@pytest.fixture
+def open_page(browser: Browser, server: Running) -> Iterator[Callable[..., Page]]:
+    with pages(browser, server.base) as opener:
+        yield opener
 
 
 def wait_drawn(page: Page, frames: int = 10, timeout_s: float = 20) -> None:

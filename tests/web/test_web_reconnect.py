@@ -11,6 +11,8 @@ from contextlib import contextmanager
 
 from playwright.sync_api import Browser, Page
 
+from tests.server import serve_process
+
 from .conftest import OUT, REPO, wait_until
 
 TOKEN = "reconnect-token"
@@ -25,21 +27,13 @@ def _free_tcp_port() -> int:
 @contextmanager
 def _serve(port: int) -> Iterator[subprocess.Popen[bytes]]:
     cmd = [
-        str(REPO / ".venv" / "bin" / "sparring"),
-        "serve",
-        "--http-port",
-        str(port),
-        "--osc-port",
-        "0",
-        "--dtrack-port",
-        "0",
-        "--token",
-        TOKEN,
-        "--replay",
-        "--record-dir",
-        "",
-    ]
-    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        *serve_process.command(), "--http-port", str(port), "--osc-port", "0",
+        "--dtrack-port", "0", "--token", TOKEN, "--replay",
+    ]  # fmt: skip
+    proc = subprocess.Popen(
+        cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        env=serve_process.environment(),
+    )  # fmt: skip
     try:
         yield proc
     finally:

@@ -1,6 +1,7 @@
 // The supervisor panel (/supervisor?token=TOKEN): orders by button or key, the character
 // picker, the fighter's state, each strike's outcome, and live plots of latency and errors.
 // `window.panel` is its debug face (the browser tests read it).
+import { takeToken } from './address-token.js';
 import { drawBars, drawLines } from './plot.js';
 import { SupervisorLink } from './supervisor-link.js';
 
@@ -174,21 +175,8 @@ function wire(panel) {
   };
 }
 
-// The token from ?token= (the URL the server prints), kept for this tab only, and taken out
-// of the address bar at once: the address is shown, saved in history and sent on by copy
-// and paste; sessionStorage keeps it for a reload of this tab and nothing else.
-function takeToken() {
-  const url = new URL(location.href);
-  const given = url.searchParams.get('token');
-  if (given === null) return sessionStorage.getItem('sparring-token') ?? '';
-  sessionStorage.setItem('sparring-token', given);
-  url.searchParams.delete('token');
-  history.replaceState(history.state, '', url);
-  return given;
-}
-
 function main() {
-  const token = takeToken();
+  const token = takeToken('token', 'sparring-token');
   $('token').value = token;
   const panel = new Panel(token);
   wire(panel);

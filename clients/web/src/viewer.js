@@ -3,11 +3,13 @@
 // the console): what was drawn last, the cameras, and the frame id for any wall-clock instant.
 import * as THREE from 'three';
 
+import { takeToken } from './address-token.js';
 import { FighterSet } from './fighters.js';
 import { FrameHistory, ServerClock, sampleAt } from './interpolation.js';
 import { checkWall } from './offaxis.js';
 import { parseOptions } from './options.js';
 import { bodyQuality, rendererInfo } from './gpu.js';
+import { Headset } from './headset.js';
 import { createRoom } from './room.js';
 import { StereoOutput, offerWebXR } from './stereo.js';
 import { StreamConnection, streamUrl } from './stream.js';
@@ -61,7 +63,7 @@ function layout(renderer, view) {
 }
 
 class Viewer {
-  constructor(options, walls) {
+  constructor(options, walls, trackerToken) {
     this.options = options;
     this.renderer = makeRenderer($('stage'));
     this.room = createRoom();
@@ -84,13 +86,14 @@ class Viewer {
     this.quality = bodyQuality(options.quality, this.gpu);
     this.bodies = new FighterSet(this.room.scene, (id, g) => this.connection.skeletonFor(id, g), options.body,
       this.quality);
+    this.headset = trackerToken ? new Headset(this.renderer, trackerToken, { box: $('tracker'), button: $('calibrate'), status: $('tracker-status') }) : null;
     layout(this.renderer, this.view);
     window.addEventListener('resize', () => layout(this.renderer, this.view));
   }
 
   start() {
     this.connection.start();
-    this.renderer.setAnimationLoop(() => this.draw());
+    this.renderer.setAnimationLoop((time_ms, xrFrame) => { this.headset?.frame(time_ms, xrFrame); this.draw(); });
     offerWebXR(this.renderer, document.body);
   }
 
@@ -142,7 +145,8 @@ class Viewer {
     if (sample) {
       this.bodies.pose(sample);
       this.room.update(sample);
-      if (this.room.head.userData.hidden) this.room.head.visible = false;
+      // The eye is inside the head marker in the head view and in a headset.
+      if (this.room.head.userData.hidden || this.renderer.xr.isPresenting) this.room.head.visible = false;
     }
     const cameras = this.view.update(sample, this.options.ipd_m);
     this.stereo.render(this.room.scene, cameras);
@@ -176,6 +180,8 @@ function debugApi(viewer) {
       });
     },
     get scene() { return viewer.room.scene; },
+    /** The headset tracker (xr-tracker.js), on a page opened with a tracker token; else null. */
+    get xrTracker() { return viewer.headset?.tracker ?? null; },
     /** The renderer's name, whether it is software, and the body's quality in use. */
     get renderer() { return { ...viewer.gpu, ...viewer.quality }; },
     /** While paused: pose the bodies as frame `frame_id` of the history (false if not kept). */
@@ -230,6 +236,7 @@ function controls(viewer) {
 }
 
 async function main() {
+  const trackerToken = takeToken('tracker_token', 'sparring-tracker-token');
   let options;
   try {
     options = parseOptions(location.search);
@@ -244,7 +251,7 @@ async function main() {
   }
   let viewer;
   try {
-    viewer = new Viewer(options, walls);
+    viewer = new Viewer(options, walls, trackerToken);
   } catch (err) { showError(err.message); return; }
   if (options.wall) $('wall-name').textContent = `wall ${options.wall}`;
   controls(viewer);
