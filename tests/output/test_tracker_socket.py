@@ -16,6 +16,7 @@ from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import ClientConnection, connect
 
 from sparring.bench.live import Live, running
+from sparring.server.output import tracker
 from sparring.server.output.tracker import MAX_BAD_IN_ROW, REPLACED
 
 TRACKER_TOKEN = "tracker-test-token"
@@ -100,6 +101,18 @@ def test_a_socket_without_the_token_is_refused_and_moves_nothing(live: Live) -> 
     assert _rejects(live)["unauthorized"] == before + 2
     assert not _head_near(live, [1.0, 1.7, 0.5], tol_m=0.05)
     assert not _xr(live)["connected"]
+
+
+def test_a_socket_that_shows_no_token_in_time_is_closed(
+    live: Live, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(tracker, "AUTH_TIMEOUT_S", 0.3)  # the server runs in this process
+    before = _rejects(live).get("auth-timeout", 0)
+    with _open(live) as ws:
+        assert json.loads(ws.recv(timeout=5)) == tracker.REFUSED
+        closed = _closed(ws)
+    assert closed.rcvd is not None and closed.rcvd.code == 1008
+    assert _rejects(live)["auth-timeout"] == before + 1
 
 
 def test_good_poses_move_the_head_and_are_counted(live: Live) -> None:

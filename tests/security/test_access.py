@@ -4,7 +4,6 @@ and a warning when binding beyond loopback without a token."""
 from __future__ import annotations
 
 import json
-import os
 import socket
 import subprocess
 import sys
@@ -19,6 +18,7 @@ from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import connect
 
 from sparring.bench.live import Live, free_tcp_port, running, subprocess_server
+from tests.server import serve_process
 
 AUTH = {"Authorization": "Bearer test-token"}
 EVIL = "http://evil.example"
@@ -186,7 +186,7 @@ def test_an_allow_list_without_loopback_refuses_local_osc_orders() -> None:
 def _serve_stderr(*args: str) -> tuple[str, str]:
     """Start ``sparring serve`` (HTTP only), wait until it answers, stop it; (stdout, stderr)."""
     port = free_tcp_port()
-    env = {k: v for k, v in os.environ.items() if k != "SPARRING_TOKEN"}
+    env = {k: v for k, v in serve_process.environment().items() if not k.endswith("_TOKEN")}
     cmd = [sys.executable, "-m", "sparring.server.cli", "serve", "--http-port", str(port)]
     cmd += ["--osc-port", "0", "--dtrack-port", "0", "--no-replay", *args]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
@@ -208,8 +208,11 @@ def test_binding_all_interfaces_without_a_token_warns() -> None:
     out, err = _serve_stderr("--host", "0.0.0.0")
     assert "supervisor: http://0.0.0.0:" in out and "?token=" in out
     assert "binding 0.0.0.0 with a generated token" in err
-    out, err = _serve_stderr("--host", "0.0.0.0", "--token", "chosen-token")
-    assert "?token=chosen-token" in out
+    assert "headset:    http://0.0.0.0:" in out and "/?tracker_token=" in out
+    out, err = _serve_stderr(
+        "--host", "0.0.0.0", "--token", "chosen-token", "--tracker-token", "chosen-too"
+    )  # fmt: skip
+    assert "?token=chosen-token" in out and "/?tracker_token=chosen-too" in out
     assert "binding" not in err
     out, err = _serve_stderr()
     assert "binding" not in err
