@@ -10,6 +10,8 @@ the rejects, and which socket is the tracker now.
   Two headsets sending one head at once would only make the fighter's head jump.
 - "connected" in health: a tracker socket is authenticated and open.
 - ``packets``: messages from the tracker socket, good or bad; ``rejected``: those refused.
+  Sockets refused for want of a token count in the rejects (``unauthorized``,
+  ``auth-timeout``), not in the source's numbers: they never were the tracker.
 - Each message's samples are stamped with the server's arrival time and the page's XR
   frame time, the head named as the tracking's head body, and handed to ``on_sample``.
 """
@@ -64,9 +66,13 @@ class XrInput:
             self.stats.connected = False
 
     def reject(self, reason: str, detail: object) -> None:
-        """Count one refused message (and log it at DEBUG)."""
-        self.rejects.reject(xr.SOURCE, reason)
+        """Count one refused message of the tracker (and log it at DEBUG)."""
+        self.refuse(reason, detail)
         self.stats.reject()
+
+    def refuse(self, reason: str, detail: object) -> None:
+        """Count a refused socket (no token): a reject, but nothing the tracker sent."""
+        self.rejects.reject(xr.SOURCE, reason)
         logger.debug("xr reject (%s): %s", reason, detail)
 
     def message(self, text: str | None) -> xr.ParseError | None:

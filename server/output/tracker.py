@@ -98,7 +98,7 @@ class TrackerSession:
         return await self._refuse("unauthorized", "no valid token first")
 
     async def _refuse(self, reason: str, detail: object) -> bool:
-        self.edge.reject(reason, detail)
+        self.edge.refuse(reason, detail)
         with contextlib.suppress(RuntimeError, OSError, WebSocketDisconnect):
             await self.ws.send_text(json.dumps(REFUSED))
         await self._close(1008, "tracker token required")

@@ -92,6 +92,7 @@ def _closed(ws: ClientConnection) -> ConnectionClosed:
 
 def test_a_socket_without_the_token_is_refused_and_moves_nothing(live: Live) -> None:
     before = _rejects(live).get("unauthorized", 0)
+    source_before = _xr(live)
     for first in (_pose([1.0, 1.7, 0.5]), json.dumps({"type": "auth", "token": "wrong"})):
         with _open(live) as ws:
             ws.send(first)
@@ -99,6 +100,10 @@ def test_a_socket_without_the_token_is_refused_and_moves_nothing(live: Live) -> 
             closed = _closed(ws)
             assert closed.rcvd is not None and closed.rcvd.code == 1008
     assert _rejects(live)["unauthorized"] == before + 2
+    source = _xr(live)  # never the tracker: not in its numbers
+    assert (source["packets"], source["rejected"]) == (
+        source_before["packets"], source_before["rejected"]
+    )  # fmt: skip
     assert not _head_near(live, [1.0, 1.7, 0.5], tol_m=0.05)
     assert not _xr(live)["connected"]
 
