@@ -58,7 +58,7 @@ def _vec(v: NDArray[np.float64] | None) -> list[float] | None:
 def snapshot(world: World, now_s: float) -> dict[str, Any]:
     """The state as ``GET /api/state`` shows it (JSON-ready)."""
     head = world.tracker.state(now_s)
-    fighters = []
+    fighters, spar = [], world.partner.spar
     for fid, f in world.fighters.items():
         distance = None
         if head.pos_m is not None:
@@ -68,7 +68,7 @@ def snapshot(world: World, now_s: float) -> dict[str, Any]:
             "generation": f.generation, "root_m": _vec(f.root_m), "yaw_rad": f.yaw_rad,
             "distance_m": distance, "height_m": f.character.height_m,
             "preparing": world.preparing(fid), "head_m": _vec(f.joint_shown(HEAD_JOINT, now_s)),
-            "spar": world.spar.counts[fid].summary() if fid in world.spar.counts else None,
+            "spar": spar.counts[fid].summary() if fid in spar.counts else None,
         })  # fmt: skip
     return {
         "server_time_s": now_s, "frame_id": world.frame_id, "tracking": head.tracking,
@@ -80,7 +80,7 @@ def snapshot(world: World, now_s: float) -> dict[str, Any]:
 
 def bodies(world: World, now_s: float) -> dict[str, Any]:
     """Every tracked body by role ("head", "hand_left", ...), once it has been seen."""
-    tracked = {"head": world.tracker.state(now_s), **world.limbs.state(now_s)}
+    tracked = {"head": world.tracker.state(now_s), **world.partner.limbs.state(now_s)}
     return {
         name: {
             "pos_m": _vec(s.pos_m), "quat": _vec(s.quat), "tracking": s.tracking,

@@ -23,15 +23,11 @@ from sparring.protocol import frame as wire
 from sparring.protocol.messages import ORDERS, Event
 from sparring.server.behaviour import locomotion, views
 from sparring.server.behaviour.clips import ClipLibrary
-from sparring.server.behaviour.defending import Defender
 from sparring.server.behaviour.fighter import Fighter, State
-from sparring.server.behaviour.limbs import LimbHistory, TrackedLimbs
-from sparring.server.behaviour.spar import SparWatch
+from sparring.server.behaviour.partner import Partner
 from sparring.server.behaviour.strike import PlanRequest, StrikePlan
 from sparring.server.behaviour.tracking import HeadState, HeadTracker
 from sparring.server.config import Config
-from sparring.server.defence import hits
-from sparring.server.defence.incoming import Threat
 from sparring.server.input.samples import MarkersSample, PoseSample
 from sparring.server.motion import quat
 from sparring.server.motion.characters import Character
@@ -83,12 +79,6 @@ class World:
         # Replays of a recorded session start strikes and swaps at the recorded ticks only.
         self.gate: Callable[[str, int, float], bool] = lambda _kind, _fid, _now: True
         self.tracker = HeadTracker(cfg.tracking)
-        self.limbs = TrackedLimbs(cfg.tracking)
-        self.head_history = LimbHistory()  # the user's body motion, taken out of a punch's
-        self.spar = SparWatch()
-        spar = cfg.spar
-        self.defender = Defender(library, spar.difficulty, spar.seed) if spar.defend else None
-        self._shapes: dict[str, hits.BodyShape] = {}
         hold_s = cfg.tracking.lost_after_s + cfg.tracking.guard_after_s
         self.fighters = {
             f.id: Fighter(f.id, self._character(f.character), library, now_s, None, hold_s)
@@ -101,6 +91,7 @@ class World:
         self._replans: dict[int, Future[StrikePlan]] = {}
         self._striking: dict[int, tuple[int, NDArray[np.float64]]] = {}
         self._events: list[Event] = []
+        self.partner = Partner(cfg, library, lambda e: self._events.append(e))
         self._skeleton_changed: list[int] = []
         self._errors: list[tuple[str, Exception]] = []
         self.plans_failed = 0  # accepted orders refused because planning failed
@@ -118,51 +109,12 @@ class World:
 
     def offer_sample(self, sample: PoseSample) -> bool:
         """One tracked pose: the head (``head_body``) or a limb; other bodies are ignored."""
-        if sample.body == self.cfg.tracking.head_body:
-            if not self.tracker.offer(sample):
-                return False
-            self.head_history.push(sample.t_s, sample.pos_m)
-            return True
-        if not self.limbs.offer(sample):
+        if sample.body != self.cfg.tracking.head_body:
+            return self.partner.limb(sample, self.fighters, self.preparing)
+        if not self.tracker.offer(sample):
             return False
-        history = self.limbs.history[sample.body]
-        for event in self.spar.on_limb(sample.body, sample.t_s, history, self.head_history):
-            self._events.append(event)
-            if event.kind == "fighter_hit" and event.fighter_id in self.fighters:
-                push = np.asarray(event.extra["direction"])
-                self.fighters[event.fighter_id].flinch(push, event.extra["zone"], sample.t_s)
-        while self.spar.threats:
-            self._consider_defence(*self.spar.threats.pop(0))
+        self.partner.head(sample)
         return True
-
-    def _consider_defence(self, fid: int, threat: Threat) -> None:
-        f = self.fighters.get(fid)
-        if self.defender is None or f is None:
-            return
-        reason = "not in guard" if f.state != State.GUARD or fid in self._pending else None
-        reason = reason or self.defender.consider(fid, threat, f.character, f.root_m, f.yaw_rad)
-        if reason is not None:
-            extra = {"limb": threat.limb, "target": threat.target}
-            self._events.append(
-                Event("defence_skipped", threat.t_s, fighter_id=fid, reason=reason, extra=extra)
-            )
-
-    def _start_defence(self, fid: int, fighter: Fighter, now_s: float) -> None:
-        planned = None if self.defender is None else self.defender.due(fid, now_s)
-        if planned is None:
-            return
-        if fighter.state != State.GUARD or fid in self._pending:
-            extra: dict[str, Any] = {"limb": planned.limb}
-            self._events.append(Event("defence_skipped", now_s, fighter_id=fid,
-                                      reason="not in guard", extra=extra))  # fmt: skip
-            return
-        fighter.defend(planned.fit, now_s)
-        fit = planned.fit
-        started: dict[str, Any] = {
-            "clip": fit.cover.clip, "defence": fit.cover.defence, "limb": planned.limb,
-            "reaction_s": now_s - planned.seen_s, "fit_m": float(np.linalg.norm(fit.offset_m)),
-        }  # fmt: skip
-        self._events.append(Event("defence_started", now_s, fighter_id=fid, extra=started))
 
     def offer_markers(self, sample: MarkersSample) -> None:
         if sample.pos_m.shape[0]:
@@ -293,7 +245,7 @@ class World:
                     self._errors.append((f"fighter {fid}", exc))
                     self._back_to_guard(fid, fighter, exc, now_s)
             frame = self._frame(now_s)
-            self._show_bodies(now_s)
+            self.partner.show(self.fighters, now_s)
             out = TickOutput(frame, self._events, self._skeleton_changed, self._errors)
             self._events, self._skeleton_changed, self._errors = [], [], []
             return out
@@ -301,7 +253,7 @@ class World:
             self.frame_id = (self.frame_id + 1) % (1 << 32)
 
     def _tick_fighter(self, fid: int, fighter: Fighter, head: HeadState, now_s: float) -> None:
-        self._start_defence(fid, fighter, now_s)
+        self.partner.start_defence(fid, fighter, fid in self._pending, now_s)
         self._start_ready_strike(fid, fighter, now_s)
         self._swap_ready_replan(fid, fighter, now_s)
         for what in fighter.update(now_s, head, hold=fid in self._pending):
@@ -420,17 +372,6 @@ class World:
                 },
             )
         )
-
-    def _show_bodies(self, now_s: float) -> None:
-        """The fighters' bodies as shown, for judging the user's limbs (once they are tracked)."""
-        if not self.limbs.trackers:
-            return
-        for fid, f in self.fighters.items():
-            c = f.character
-            shape = self._shapes.get(c.name)
-            if shape is None:
-                shape = self._shapes[c.name] = hits.shape_of(c.skeleton.names, c.height_m)
-            self.spar.show(fid, shape, f.joints_world(now_s))
 
     def _frame(self, now_s: float) -> wire.Frame:
         return views.frame(self, now_s)

@@ -88,7 +88,7 @@ class _Player:
 
 def _throw(player: _Player, t0: float, limb: str, zone: int, lateral_m: float) -> Outcome:
     world = player.world
-    target = world.spar.targets_m(0)[zone]
+    target = world.partner.spar.targets_m(0)[zone]
     across = np.cross([0.0, 1.0, 0.0], (target - HEAD) * [1, 0, 1])
     aim = target + lateral_m * across / np.linalg.norm(across)
     d = (aim - HEAD) * [1, 0, 1]

@@ -49,7 +49,7 @@ def test_a_punch_to_the_head_is_seen_then_lands_and_the_fighter_flinches() -> No
     world.offer_sample(PoseSample("hand_right", 6.0, fist_guard(world), Q, "osc"))
     world.tick(6.0)
     fighter = world.fighters[0]
-    target = world.spar.targets_m(0)[0]
+    target = world.partner.spar.targets_m(0)[0]
     feet = [fighter.character.skeleton.index(n) for n in ("LeftToeBase", "RightToeBase")]
     before = fighter.joints_world(6.0)
     events, onset = throw(world, 6.0, target + 0.3 * (target - fist_guard(world)))
@@ -57,8 +57,10 @@ def test_a_punch_to_the_head_is_seen_then_lands_and_the_fighter_flinches() -> No
     seen, hit = (e for e in events if e.kind in ("strike_incoming", "fighter_hit"))
     assert seen.t_s - onset <= 0.05 and seen.extra["target"] == "head"
     assert hit.extra["zone"] == "head" and hit.extra["speed_m_s"] > 3.0
-    assert world.spar.counts[0].summary() == {
-        "incoming": 1, "hits_taken": {"head": 1, "trunk": 0, "leg": 0}, "blocked": 0
+    assert world.partner.spar.counts[0].summary() == {
+        "incoming": 1,
+        "hits_taken": {"head": 1, "trunk": 0, "leg": 0},
+        "blocked": 0,
     }
     after = fighter.joints_world(hit.t_s + 0.07)  # at the flinch's peak
     shape = hits.shape_of(fighter.character.skeleton.names, fighter.character.height_m)
@@ -73,9 +75,9 @@ def test_a_punch_that_stops_short_is_seen_but_does_not_land() -> None:
     settle(world, still(tuple(HEAD)))
     world.offer_sample(PoseSample("hand_right", 6.0, fist_guard(world), Q, "osc"))
     world.tick(6.0)
-    target = world.spar.targets_m(0)[0]
+    target = world.partner.spar.targets_m(0)[0]
     start = fist_guard(world)
     short = start + (target - start) * 0.6  # out of reach
     events, _ = throw(world, 6.0, short)
     assert kinds(events) == ["strike_incoming"], kinds(events)
-    assert world.spar.counts[0].hits_taken["head"] == 0
+    assert world.partner.spar.counts[0].hits_taken["head"] == 0

@@ -1,0 +1,99 @@
+"""The sparring partner's side of the world: the user's limbs, blows both ways, defences.
+
+``Partner`` is the part of ``World`` that watches the user's hands and feet: it keeps them
+tracked (``limbs``), judges each accepted sample against the fighters as the last tick
+showed them (``spar``: incoming strikes, hits, blocks), makes a fighter that is hit flinch,
+and has the ``defender`` plan and start defences. It appends the events it causes to the
+callable the world gives it and reads the fighters it is handed; no clock, no sockets.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from sparring.protocol.messages import Event
+from sparring.server.behaviour.clips import ClipLibrary
+from sparring.server.behaviour.defending import Defender
+from sparring.server.behaviour.fighter import Fighter, State
+from sparring.server.behaviour.limbs import LimbHistory, TrackedLimbs
+from sparring.server.behaviour.spar import SparWatch
+from sparring.server.config import Config
+from sparring.server.defence import hits
+from sparring.server.defence.incoming import Threat
+from sparring.server.input.samples import PoseSample
+
+Busy = Callable[[int], bool]  # whether a fighter has a strike being prepared
+
+
+class Partner:
+    def __init__(self, cfg: Config, library: ClipLibrary, emit: Callable[[Event], None]) -> None:
+        self.limbs = TrackedLimbs(cfg.tracking)
+        self.head_history = LimbHistory()  # the user's body motion, taken out of a punch's
+        self.spar = SparWatch()
+        spar = cfg.spar
+        self.defender = Defender(library, spar.difficulty, spar.seed) if spar.defend else None
+        self._shapes: dict[str, hits.BodyShape] = {}
+        self.emit = emit
+
+    def head(self, sample: PoseSample) -> None:
+        """An accepted head sample."""
+        self.head_history.push(sample.t_s, sample.pos_m)
+
+    def limb(self, sample: PoseSample, fighters: dict[int, Fighter], busy: Busy) -> bool:
+        """A hand or foot sample: True if accepted (and judged)."""
+        if not self.limbs.offer(sample):
+            return False
+        history = self.limbs.history[sample.body]
+        for event in self.spar.on_limb(sample.body, sample.t_s, history, self.head_history):
+            self.emit(event)
+            if event.kind == "fighter_hit" and event.fighter_id in fighters:
+                push = np.asarray(event.extra["direction"])
+                fighters[event.fighter_id].flinch(push, event.extra["zone"], sample.t_s)
+        while self.spar.threats:
+            fid, threat = self.spar.threats.pop(0)
+            if fid in fighters:
+                self._consider(fid, fighters[fid], threat, busy(fid))
+        return True
+
+    def _consider(self, fid: int, f: Fighter, threat: Threat, busy: bool) -> None:
+        if self.defender is None:
+            return
+        reason = "not in guard" if f.state != State.GUARD or busy else None
+        reason = reason or self.defender.consider(fid, threat, f.character, f.root_m, f.yaw_rad)
+        if reason is not None:
+            extra = {"limb": threat.limb, "target": threat.target}
+            self.emit(
+                Event("defence_skipped", threat.t_s, fighter_id=fid, reason=reason, extra=extra)
+            )
+
+    def start_defence(self, fid: int, fighter: Fighter, busy: bool, now_s: float) -> None:
+        """Start the defence planned for this tick, if any (in guard, no strike coming)."""
+        planned = None if self.defender is None else self.defender.due(fid, now_s)
+        if planned is None:
+            return
+        if fighter.state != State.GUARD or busy:
+            extra: dict[str, Any] = {"limb": planned.limb}
+            self.emit(Event("defence_skipped", now_s, fighter_id=fid,
+                                     reason="not in guard", extra=extra))  # fmt: skip
+            return
+        fighter.defend(planned.fit, now_s)
+        fit = planned.fit
+        started: dict[str, Any] = {
+            "clip": fit.cover.clip, "defence": fit.cover.defence, "limb": planned.limb,
+            "reaction_s": now_s - planned.seen_s, "fit_m": float(np.linalg.norm(fit.offset_m)),
+        }  # fmt: skip
+        self.emit(Event("defence_started", now_s, fighter_id=fid, extra=started))
+
+    def show(self, fighters: dict[int, Fighter], now_s: float) -> None:
+        """The fighters' bodies as shown this tick, to judge the limbs on (once tracked)."""
+        if not self.limbs.trackers:
+            return
+        for fid, f in fighters.items():
+            c = f.character
+            shape = self._shapes.get(c.name)
+            if shape is None:
+                shape = self._shapes[c.name] = hits.shape_of(c.skeleton.names, c.height_m)
+            self.spar.show(fid, shape, f.joints_world(now_s))
