@@ -170,6 +170,8 @@ class Server:
             self.log.request(req.kind, req.value, req.fighter_id, now_s)
         if req.kind == "order":
             return self.world.order(req.value, now_s, req.fighter_id)
+        if req.kind == "autonomy":
+            return self.world.set_autonomous(req.value == "on", now_s)
         return self.world.set_character(req.value, now_s, req.fighter_id)
 
     # -- strike planning ---------------------------------------------------------

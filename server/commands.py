@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import dataclasses
 import json
 import logging
 import sys
@@ -49,6 +50,18 @@ def _configure(p: argparse.ArgumentParser) -> None:
         help="run the built-in simulated user (default: only with no tracker configured)",
     )
     p.add_argument("--no-replay", dest="replay", action="store_false")
+    p.add_argument(
+        "--autonomous",
+        action="store_true",
+        default=None,
+        help="the fighter also picks when and how to strike (the supervisor can pause it)",
+    )
+    p.add_argument(
+        "--difficulty",
+        type=int,
+        choices=range(1, 6),
+        help="1-5: the fighter's reaction time, share defended and aggression (default 3)",
+    )
     p.add_argument("--record-dir", help="where session logs go ('' turns recording off)")
     p.add_argument("--db", dest="database", help="a search database file (default: built-in)")
     p.add_argument(
@@ -76,6 +89,10 @@ def load_config(args: argparse.Namespace) -> config.Config:
         "motions_dir": args.motions_dir,
     }
     cfg = config.load(args.config, overrides)
+    spar = {"autonomous": args.autonomous, "difficulty": args.difficulty}
+    spar = {k: v for k, v in spar.items() if v is not None}
+    if spar:
+        cfg = dataclasses.replace(cfg, spar=dataclasses.replace(cfg.spar, **spar))
     # Before anything slow loads, so a typo fails in a fraction of a second.
     startup.check_vrpn(cfg.vrpn, "--vrpn" if args.vrpn else "vrpn")
     return cfg

@@ -82,6 +82,7 @@ class SparConfig:
     defend: bool = True  # the fighter blocks, slips and ducks the user's strikes
     difficulty: int = 3  # 1-5: reaction time and share of strikes defended
     seed: int = 0  # the draws of which strikes are defended (a session replays the same)
+    autonomous: bool = False  # the fighter also picks when and how to strike on its own
 
     def __post_init__(self) -> None:
         if not 1 <= self.difficulty <= 5:

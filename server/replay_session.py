@@ -99,6 +99,8 @@ def _feed(world: World, rec: dict[str, Any], out: Outcome, on_tick: OnTick | Non
         world.order(rec["value"], t, rec["fighter"])
     elif k == "character":
         world.set_character(rec["value"], t, rec["fighter"])
+    elif k == "autonomy":
+        world.set_autonomous(rec["value"] == "on", t)
     elif k == "tick":
         ticked = world.tick(t)
         if on_tick is not None:

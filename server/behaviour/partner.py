@@ -13,8 +13,10 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from sparring.protocol.messages import Event
+from sparring.server.behaviour.autonomy import Autonomy, opening
 from sparring.server.behaviour.clips import ClipLibrary
 from sparring.server.behaviour.defending import Defender
 from sparring.server.behaviour.fighter import Fighter, State
@@ -36,6 +38,8 @@ class Partner:
         spar = cfg.spar
         self.defender = Defender(library, spar.difficulty, spar.seed) if spar.defend else None
         self._shapes: dict[str, hits.BodyShape] = {}
+        self.autonomy = Autonomy(spar.difficulty, spar.seed + 1)
+        self.autonomous = spar.autonomous
         self.emit = emit
 
     def head(self, sample: PoseSample) -> None:
@@ -97,3 +101,24 @@ class Partner:
             if shape is None:
                 shape = self._shapes[c.name] = hits.shape_of(c.skeleton.names, c.height_m)
             self.spar.show(fid, shape, f.joints_world(now_s))
+
+    def set_autonomous(self, on: bool, fighters: dict[int, Fighter], now_s: float) -> None:
+        """Autonomy on (each fighter waits a full interval first) or paused."""
+        if on and not self.autonomous:
+            for fid in fighters:
+                self.autonomy.start(fid, now_s)
+        self.autonomous = on
+
+    def attack(
+        self, fid: int, fighter: Fighter, busy: bool, head_m: NDArray[np.float64] | None,
+        now_s: float,
+    ) -> tuple[str, str] | None:  # fmt: skip
+        """(order, why) the fighter gives itself now in autonomous mode, or None."""
+        if not self.autonomous or busy or fighter.state != State.GUARD:
+            return None
+        hands = {
+            name: s.pos_m
+            for name, s in self.limbs.state(now_s).items()
+            if name.startswith("hand") and s.tracking == "ok" and s.pos_m is not None
+        }
+        return self.autonomy.decide(fid, now_s, opening(head_m, hands))

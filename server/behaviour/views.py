@@ -75,6 +75,7 @@ def snapshot(world: World, now_s: float) -> dict[str, Any]:
         "head_m": _vec(head.pos_m), "target_m": _vec(world.target_m), "fighters": fighters,
         "last_strike": world.last_strike, "characters": sorted(world.characters),
         "tracker_rejects": dict(world.tracker.rejected), "bodies": bodies(world, now_s),
+        "autonomous": world.partner.autonomous,
     }  # fmt: skip
 
 

@@ -254,10 +254,28 @@ class World:
 
     def _tick_fighter(self, fid: int, fighter: Fighter, head: HeadState, now_s: float) -> None:
         self.partner.start_defence(fid, fighter, fid in self._pending, now_s)
+        self._attack(fid, fighter, now_s)
         self._start_ready_strike(fid, fighter, now_s)
         self._swap_ready_replan(fid, fighter, now_s)
         for what in fighter.update(now_s, head, hold=fid in self._pending):
             self._strike_event(fid, fighter, what, now_s)
+
+    def _attack(self, fid: int, fighter: Fighter, now_s: float) -> None:
+        """Autonomous mode: the fighter's own order, through the supervisor's rules."""
+        choice = self.partner.attack(fid, fighter, fid in self._pending, self.tracker.pos_m, now_s)
+        if choice is None:
+            return
+        order, why = choice
+        answer = self.order(order, now_s, fid)
+        extra = {"why": why, "accepted": answer.accepted, "order_id": answer.order_id}
+        self._events.append(Event("autonomous_order", now_s, fighter_id=fid, order=order,
+                                  reason=answer.reason, extra=extra))  # fmt: skip
+
+    def set_autonomous(self, on: bool, now_s: float) -> Answer:
+        """The supervisor turns autonomous mode on or pauses it."""
+        self.partner.set_autonomous(on, self.fighters, now_s)
+        self._events.append(Event("autonomy", now_s, extra={"on": on}))
+        return Answer(True)
 
     def _back_to_guard(self, fid: int, fighter: Fighter, exc: Exception, now_s: float) -> None:
         """After a failed step: its order refused, no strike running, the fighter in guard."""

@@ -53,6 +53,10 @@ class OrderBody(BaseModel):
     fighter: int | None = Field(default=None, ge=0, le=65535)
 
 
+class AutonomyBody(BaseModel):
+    on: bool  # the fighter picks when and how to strike on its own; false: paused
+
+
 class CharacterBody(BaseModel):
     name: str = Field(min_length=1, max_length=64)
     fighter: int | None = Field(default=None, ge=0, le=65535)
@@ -128,6 +132,13 @@ def create_app(server: Server, connections: ConnectionGuard | None = None) -> Fa
     async def post_character(body: CharacterBody) -> JSONResponse:
         answer = await server.request("character", body.name, body.fighter, "http")
         _count_refusal(server, "http", answer)
+        return _answer_json(answer)
+
+    @app.post(
+        "/api/autonomy", status_code=202, dependencies=[Depends(supervisor)], responses=_SUPERVISED
+    )
+    async def post_autonomy(body: AutonomyBody) -> JSONResponse:
+        answer = await server.request("autonomy", "on" if body.on else "off", None, "http")
         return _answer_json(answer)
 
     @app.get("/api/state")
