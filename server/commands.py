@@ -204,6 +204,21 @@ def _run_soak(args: argparse.Namespace) -> int:
     return soak.main(args.json, load)
 
 
+def _configure_spar(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--seconds", type=float, default=30.0, help="attacked time per level (30)")
+    p.add_argument("--speed-m-s", type=float, default=6.0, help="punch peak speed (6)")
+    p.add_argument("--levels", default="5,1", help="difficulty levels, comma-separated (5,1)")
+
+
+def _run_spar(args: argparse.Namespace) -> int:
+    from sparring.bench import spar
+
+    levels = tuple(int(x) for x in args.levels.split(",") if x)
+    settings = spar.Settings(seconds=args.seconds, speed_m_s=args.speed_m_s, levels=levels)
+    return spar.main(args.json, settings)
+
+
 def _configure_viewer(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--windows", type=int, default=5, help="timed windows per body (5)")
@@ -229,6 +244,12 @@ COMMANDS = [
         "measure the live server's latencies",
         _configure_latency,
         _run_latency,
+    ),
+    Command(
+        ("bench", "spar"),
+        "the synthetic attacker against a live server: detection, defences, hits",
+        _configure_spar,
+        _run_spar,
     ),
     Command(
         ("bench", "viewer"),

@@ -23,6 +23,8 @@ from sparring.server.defence.incoming import Threat
 from sparring.server.motion import kinematics, quat
 from sparring.server.motion.characters import Character
 
+HOOK_FROM_M = 0.5  # a hook's last stretch, taken as coming from the side, a little ahead
+
 
 @dataclass(frozen=True)
 class Level:
@@ -97,10 +99,14 @@ class Defender:
             return "not defended at this difficulty"
         to_root = quat.inv(quat.yaw_rotation(yaw_rad))
         pos = quat.apply(to_root, threat.pos_m - root_m)
-        vel = quat.apply(to_root, threat.vel_m_s)
+        vel = quat.apply(to_root, threat.heading_m_s)
         s = character.height_m / hits.ACTOR_HEIGHT_M
         gap = (hits.HEAD_RADIUS_M * s) + hits.LIMB_RADIUS_M
-        fit = choose.choose(self.covers_of(character), threat.target, pos, vel, gap)
+        aim = quat.apply(to_root, threat.aim_m - root_m)
+        if threat.curved:  # a hook comes round: it arrives from the side its hand is on
+            pos = aim + HOOK_FROM_M * np.array([np.sign(pos[0] - aim[0]) or 1.0, 0.0, 0.3])
+            vel = aim - pos
+        fit = choose.choose(self.covers_of(character), threat.target, pos, vel, gap, aim)
         if fit is None:
             return "no defence fits the strike's path"
         start = threat.t_s + self.level.reaction_s

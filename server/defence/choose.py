@@ -6,9 +6,11 @@ clip has the blocking forearm's middle and the head's centre at its cover frame 
 frame it is in place), in the root frame it starts from (floor under the pelvis, +Z
 facing). Against a strike's straight path (in that frame):
 
-- a block of the zone the strike aims at (head: a high block, trunk: a low one) is
-  fitted by moving its fist by the offset that puts the forearm's middle on the nearest
-  point of the path; it qualifies if that offset is at most ``MAX_FIT_M``;
+- a block of the zone the strike aims at (head: a high or side block, trunk: a low one)
+  is fitted by moving its fist by the offset that puts the forearm's middle on the path:
+  on its point nearest the forearm, but no nearer the target than ``INTERCEPT_M`` (a
+  forearm on the face stops nothing); it qualifies if that offset is at most
+  ``MAX_FIT_M``;
 - an evasion (a slip or the duck, head strikes only) is not fitted; it qualifies if the
   path then misses the head by ``CLEAR_M`` or more (beyond the head's and the fist's
   radii).
@@ -27,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 MAX_FIT_M = 0.15
+INTERCEPT_M = 0.16  # from the target's centre: the head's radius and a forearm's
 CLEAR_M = 0.05
 FIT_COST_S_M = 0.2
 EVADE_COST_S = 0.02
@@ -70,10 +73,24 @@ def nearest_on_path(
     return p0 + float((point - p0) @ v) / vv * v
 
 
-def _fit(c: Cover, p0: NDArray[np.float64], v: NDArray[np.float64], gap_m: float) -> Fit | None:
+def meeting_point(
+    p0: NDArray[np.float64], aim_m: NDArray[np.float64], point: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """``(3,)`` where a forearm at ``point`` meets the path from ``p0`` to ``aim_m``: the
+    path's point nearest it, between ``p0`` and ``INTERCEPT_M`` short of the aim."""
+    way = aim_m - p0
+    length = max(float(np.linalg.norm(way)), 1e-9)
+    u = float((point - p0) @ way) / length
+    return p0 + float(np.clip(u, 0.0, max(length - INTERCEPT_M, 0.0))) * way / length
+
+
+def _fit(
+    c: Cover, p0: NDArray[np.float64], v: NDArray[np.float64], gap_m: float,
+    aim_m: NDArray[np.float64],
+) -> Fit | None:  # fmt: skip
     if c.defence == "block":
         assert c.forearm_m is not None
-        offset = nearest_on_path(p0, v, c.forearm_m) - c.forearm_m
+        offset = meeting_point(p0, aim_m, c.forearm_m) - c.forearm_m
         size = float(np.linalg.norm(offset))
         cost = c.cover_s + FIT_COST_S_M * size
         return Fit(c, offset, cost, 0.0) if size <= MAX_FIT_M else None
@@ -88,16 +105,18 @@ def choose(
     pos_m: NDArray[np.float64],
     vel_m_s: NDArray[np.float64],
     gap_m: float,
+    aim_m: NDArray[np.float64],
 ) -> Fit | None:
-    """The best defence against a strike at ``pos_m`` moving along ``vel_m_s`` (``(3,)``
-    each, root frame) aimed at ``target`` ("head" or "trunk"). ``gap_m``: the head's
-    radius plus the fist's, on this character."""
+    """The best defence against a strike at ``pos_m`` moving along ``vel_m_s`` towards
+    ``aim_m`` (``(3,)`` each, root frame: where its path passes nearest the target) aimed
+    at ``target`` ("head" or "trunk"). ``gap_m``: the head's radius plus the fist's, on
+    this character."""
     zone = ZONE_OF_TARGET.get(target)
     fits = [
         f
         for c in covers
         if c.zone == zone and (c.defence == "block" or zone == "head")
-        for f in [_fit(c, pos_m, vel_m_s, gap_m)]
+        for f in [_fit(c, pos_m, vel_m_s, gap_m, aim_m)]
         if f is not None
     ]
     return min(fits, key=lambda f: f.cost) if fits else None

@@ -11,11 +11,19 @@ the fighter's targets as they are shown now:
 - Closing: the limb closes on that target at ``MIN_CLOSING_M_S`` or more, from closer
   than ``MAX_RANGE_M``; the predicted time to contact is distance over closing speed
   (an upper bound: a punch still accelerates).
+- Or near and fast: a hook starts sideways, so its straight path misses the head by
+  30-40 cm until the last 50 ms. A limb within ``NEAR_M`` of a target, moving at
+  ``NEAR_SPEED_M_S`` or more and closing at ``NEAR_CLOSING_M_S`` or more is on its way
+  too; unless its straight path passes within ``AIM_RADIUS_M`` (a straight punch seen
+  early), it is curved, and its path is taken to end on the target (``heading_m_s``).
 
 Once a limb is judged incoming it stays so (``IncomingWatch``) until its closing speed
-falls under ``RELEASE_M_S``, so one punch is one detection. With the minimum-jerk hand
-of the synthetic attacker (``sparring-replay --synthetic attacker``) the rule fires
-25-40 ms after the punch's onset at 4-10 m/s (tests/defence/test_incoming.py).
+falls under ``RELEASE_M_S``, and is not judged again for ``REFRACTORY_S``, so one punch
+is one detection. With minimum-jerk hands at
+4-10 m/s (tests/defence/test_incoming.py, 120 Hz) straight punches are seen 17-50 ms after
+their onset (0.2 m/s) and the synthetic attacker's jabs, crosses and hooks within 50 ms.
+The price of the near-and-fast rule: a hand moved briskly towards the fighter's head from
+close by (a feint) is taken for a strike, and defended.
 
 Pure: arrays in, a ``Threat`` or None out; times are the server's seconds.
 """
@@ -32,6 +40,10 @@ MIN_CLOSING_M_S = 1.2
 AIM_RADIUS_M = 0.3
 MAX_RANGE_M = 1.2
 RELEASE_M_S = 0.5
+REFRACTORY_S = 0.15  # after a release: a hand coming back off a blow is no new strike
+NEAR_M = 0.7
+NEAR_SPEED_M_S = 1.0  # a 4 m/s hook is at 1.1 m/s 40 ms after its onset
+NEAR_CLOSING_M_S = 0.5
 TARGETS = ("head", "trunk")
 
 
@@ -40,8 +52,10 @@ class Threat:
     """A limb judged on its way to ``target``.
 
     t_s: time of the sample that decided it. pos_m, vel_m_s: ``(3,)`` the limb's place and
-    velocity relative to the user's body. aim_m: ``(3,)`` the point of its path nearest
-    the target; miss_m: that nearest distance. time_to_contact_s: distance / closing speed.
+    velocity relative to the user's body. heading_m_s: ``(3,)`` the velocity along the
+    path it is expected to take (its own when straight; towards the target when near and
+    fast). aim_m: ``(3,)`` that path's point nearest the target; miss_m: that distance.
+    time_to_contact_s: distance / closing speed. curved: judged near and fast.
     """
 
     limb: str
@@ -53,6 +67,8 @@ class Threat:
     miss_m: float
     closing_m_s: float
     time_to_contact_s: float
+    heading_m_s: NDArray[np.float64]
+    curved: bool = False
 
 
 def velocity(t_s: NDArray[np.float64], pos_m: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -80,6 +96,12 @@ class LimbNow:
 
 def assess(now: LimbNow, targets_m: NDArray[np.float64]) -> Threat | None:
     """The threat of a limb to the fighter's targets ``targets_m`` ``(2, 3)`` (head, trunk)."""
+    straight = _straight(now, targets_m)
+    speed = float(np.linalg.norm(now.vel_m_s))
+    return straight if straight is not None else _near_and_fast(now, speed, targets_m)
+
+
+def _straight(now: LimbNow, targets_m: NDArray[np.float64]) -> Threat | None:
     limb, t_s, pos_m, vel_m_s = now.limb, now.t_s, now.pos_m, now.vel_m_s
     speed = float(np.linalg.norm(vel_m_s))
     if speed < MIN_CLOSING_M_S:
@@ -94,7 +116,28 @@ def assess(now: LimbNow, targets_m: NDArray[np.float64]) -> Threat | None:
         aim = pos_m + along * vel_m_s
         miss = float(np.linalg.norm(target - aim))
         if miss <= AIM_RADIUS_M:
-            return Threat(limb, name, t_s, pos_m, vel_m_s, aim, miss, closing, distance / closing)
+            ttc = distance / closing
+            return Threat(limb, name, t_s, pos_m, vel_m_s, aim, miss, closing, ttc, vel_m_s)
+    return None
+
+
+def _near_and_fast(now: LimbNow, speed: float, targets_m: NDArray[np.float64]) -> Threat | None:
+    if speed < NEAR_SPEED_M_S:
+        return None
+    for name, target in zip(TARGETS, targets_m, strict=True):
+        to_target = target - now.pos_m
+        distance = float(np.linalg.norm(to_target))
+        closing = float(to_target @ now.vel_m_s) / max(distance, 1e-9)
+        if distance <= NEAR_M and closing >= NEAR_CLOSING_M_S:
+            along = float(to_target @ now.vel_m_s) / speed**2
+            miss = float(np.linalg.norm(target - (now.pos_m + along * now.vel_m_s)))
+            if miss <= AIM_RADIUS_M:  # straight, seen early
+                return Threat(now.limb, name, now.t_s, now.pos_m, now.vel_m_s,
+                              now.pos_m + along * now.vel_m_s, miss, closing,
+                              distance / closing, now.vel_m_s)  # fmt: skip
+            heading = speed * to_target / max(distance, 1e-9)
+            return Threat(now.limb, name, now.t_s, now.pos_m, now.vel_m_s, target.copy(), 0.0,
+                          closing, distance / closing, heading, curved=True)  # fmt: skip
     return None
 
 
@@ -112,12 +155,16 @@ class IncomingWatch:
 
     def __init__(self) -> None:
         self.active: dict[str, Threat] = {}
+        self._released_s: dict[str, float] = {}
 
     def update(self, now: LimbNow, targets_m: NDArray[np.float64]) -> Threat | None:
         """The new threat this sample starts, or None (none, or the same strike goes on)."""
         if now.limb in self.active:
             if closing_speed(now.pos_m, now.vel_m_s, targets_m) < RELEASE_M_S:
                 del self.active[now.limb]
+                self._released_s[now.limb] = now.t_s
+            return None
+        if now.t_s - self._released_s.get(now.limb, -np.inf) < REFRACTORY_S:
             return None
         threat = assess(now, targets_m)
         if threat is not None:

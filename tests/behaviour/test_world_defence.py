@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from sparring.clients.tracker_replay import attacker
 from sparring.server.behaviour.world import World
 from sparring.server.defence import hits
 from sparring.server.input.samples import PoseSample
@@ -168,3 +169,55 @@ def test_defending_is_a_body(name: str) -> None:
     assert q.root_speed_m_s <= 4.0
     assert q.bone_change_m < 1e-9
     assert q.n_flips == 0, q.flips
+
+
+@functools.cache
+def attacked(name: str, seconds: float = 24.0) -> list[Outcome]:
+    """The synthetic attacker (jabs, crosses, hooks at 6 m/s, head and both hands at
+    120 Hz) in front of a fighter at difficulty 5: one outcome per punch that reaches."""
+    world = make_world(fighters=[{"id": 0, "character": name}], spar={"difficulty": 5})
+    settle(world, still(tuple(HEAD)))
+    player = _Player(world, 6.0)
+    world.offer_sample(PoseSample("hand_right", 6.0, REST, Q, "osc"))  # bodies judged from now
+    player.until(6.0)
+    settings = attacker.Settings(
+        seed=1, place_m=(HEAD[0], HEAD[2]), speed_m_s=6.0, reach_m=0.95, first_s=2.0
+    )
+    att = attacker.Attacker(settings, lambda _t: world.partner.spar.targets_m(0)[0])
+    events, t = [], 0.0
+    while t < seconds:
+        events += player.until(6.0 + t)
+        for body, (pos, q) in att.poses_at(t).items():
+            world.offer_sample(PoseSample(body, 6.0 + t, pos, q, "osc"))
+        t += 1 / 120
+    out = []
+    for p in att.punches:
+        if p.reaches and p.end_s < seconds:
+            t0, t1 = 6.0 + p.onset_s - 0.05, 6.0 + p.end_s
+            mine = [
+                e for e in events if e.extra.get("limb") == f"hand_{p.hand}" and t0 <= e.t_s <= t1
+            ]
+            out.append(Outcome(f"{p.kind} {p.hand}", mine, 6.0 + p.onset_s, False))
+    return out
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_synthetic_attacker_s_punches_are_seen_in_time_and_mostly_defended(name: str) -> None:
+    """Every punch that reaches is seen within 50 ms of its onset; its jabs and hooks are
+    defended. Not yet its crosses: the rear hand, thrown as the attacker turns its head to
+    the target, first moves across, so at 1 m/s it is taken for a hook and met by the side
+    block (master, kid, stocky, longlegs: 1-3 of 3-4 crosses land); all punches 0.8."""
+    outcomes = attacked(name)
+    assert outcomes, name
+    for o in outcomes:
+        seen = [e for e in o.events if e.kind == "strike_incoming"]
+        assert seen and 0.0 < seen[0].t_s - o.onset_s <= 0.05, (o.limb, o.kinds())
+    for kind in ("jab", "hook"):
+        these = [o for o in outcomes if o.limb.startswith(kind)]
+        assert all(o.defended for o in these), [(o.limb, o.kinds()) for o in these]
+
+
+def test_the_synthetic_attacker_is_defended_eight_times_in_ten_overall() -> None:
+    outcomes = [o for name in NAMES for o in attacked(name)]
+    assert len(outcomes) >= 30
+    assert np.mean([o.defended for o in outcomes]) >= 0.75

@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from sparring.clients.tracker_replay import attacker
 from sparring.server.defence import incoming
 from tests.defence.punches import punch
 
@@ -91,3 +92,39 @@ def test_velocity_is_exact_on_straight_motion(p0: list, v: list, n: int) -> None
 
 def test_velocity_of_one_sample_is_zero() -> None:
     assert not incoming.velocity(np.array([1.0]), np.zeros((1, 3))).any()
+
+
+@pytest.mark.parametrize("speed", [4.0, 6.0, 10.0])
+@pytest.mark.parametrize("kind", ["jab", "cross", "hook"])
+def test_the_synthetic_attacker_s_punches_are_seen_within_50_ms(kind: str, speed: float) -> None:
+    """Punches of ``sparring-replay --synthetic attacker`` (hooks curve in from the side:
+    their straight path misses the head by 30-40 cm until the end) at 120 Hz."""
+    target = np.array([0.0, 1.45, 0.3])  # the fighter's head, about 0.6 m from the fist
+    att = attacker.Attacker(attacker.Settings(seed=0, speed_m_s=speed), lambda _t: target)
+    t = np.arange(0.0, 40.0, 1 / 120)
+    poses = [att.poses_at(x) for x in t]
+    punches = [p for p in att.punches if p.kind == kind and p.end_s < t[-1]][:3]
+    assert punches
+    for p in punches:
+        body = f"hand_{p.hand}"
+        k = slice(int(np.searchsorted(t, p.onset_s)) - 12, int(np.searchsorted(t, p.end_s)))
+        hand = np.array([poses[i][body][0] for i in range(k.start, k.stop)])
+        head = np.array([poses[i]["head"][0] for i in range(k.start, k.stop)])
+        body_vel = incoming.velocity(t[k][-4:], head[-4:])  # the head barely moves
+        targets = np.stack((target, target - np.array([0.0, 0.35, 0.0])))
+        found = detections_at(t[k], hand, targets, body_vel)
+        assert len(found) == 1, (p.kind, len(found))
+        assert 0.0 < found[0].t_s - p.onset_s <= 0.05, found[0].t_s - p.onset_s
+
+
+def detections_at(
+    t: np.ndarray, pos: np.ndarray, targets: np.ndarray, body_vel: np.ndarray
+) -> list:
+    watch, found = incoming.IncomingWatch(), []
+    for k in range(len(t)):
+        keep = t[: k + 1] >= t[k] - incoming.WINDOW_S
+        vel = incoming.velocity(t[: k + 1][keep], pos[: k + 1][keep]) - body_vel
+        threat = watch.update(incoming.LimbNow("hand", float(t[k]), pos[k], vel), targets)
+        if threat is not None:
+            found.append(threat)
+    return found
