@@ -39,9 +39,11 @@ async def viewer(
     sink: list[tuple[float, wire.Frame]] | None,
     stop: asyncio.Event,
     starts_ms: list[float] | None = None,
+    events: list[dict[str, Any]] | None = None,
 ) -> None:
     """A stream viewer until ``stop``: decoded frames into ``sink`` with their arrival time,
-    and each strike's server-side ``latency_ms`` into ``starts_ms`` (either may be None)."""
+    each strike's server-side ``latency_ms`` into ``starts_ms``, every JSON message into
+    ``events`` (any may be None)."""
     async with websockets.connect(f"ws://127.0.0.1:{port}/ws/stream", compression=None) as ws:
         while not stop.is_set():
             try:
@@ -50,9 +52,11 @@ async def viewer(
                 continue
             if sink is not None and isinstance(data, bytes):
                 sink.append((time.monotonic(), wire.decode_frame(data)))
-            elif starts_ms is not None and isinstance(data, str):
+            elif isinstance(data, str):
                 event = json.loads(data)
-                if event.get("kind") == "strike_started":
+                if events is not None:
+                    events.append(event)
+                if starts_ms is not None and event.get("kind") == "strike_started":
                     starts_ms.append(float(event["latency_ms"]))
 
 

@@ -29,9 +29,8 @@ from typing import Any
 
 import httpx
 import numpy as np
-import websockets
 
-from sparring.bench import stats
+from sparring.bench import latency, stats
 from sparring.bench.live import Remote, subprocess_server, wait_warm
 from sparring.server import record
 
@@ -47,17 +46,6 @@ class Settings:
     # The attacker's fist reaches this far from its shoulder: an arm (0.75 m) plus the
     # turn and lean of a real punch; the fighter keeps to its own striking band.
     reach_m: float = 0.95
-
-
-async def _events(port: int, sink: list[dict[str, Any]], stop: asyncio.Event) -> None:
-    async with websockets.connect(f"ws://127.0.0.1:{port}/ws/stream", compression=None) as ws:
-        while not stop.is_set():
-            try:
-                data = await asyncio.wait_for(ws.recv(), timeout=0.2)
-            except TimeoutError:
-                continue
-            if isinstance(data, str):
-                sink.append(json.loads(data))
 
 
 def _clock_offset_s(port: int) -> float:
@@ -80,7 +68,7 @@ def _attacker(live: Remote, s: Settings, truth: Path) -> subprocess.Popen[bytes]
 async def _session(live: Remote, s: Settings, truth: Path) -> list[dict[str, Any]]:
     sink: list[dict[str, Any]] = []
     stop = asyncio.Event()
-    task = asyncio.create_task(_events(live.http_port, sink, stop))
+    task = asyncio.create_task(latency.viewer(live.http_port, None, stop, events=sink))
     proc = await asyncio.to_thread(_attacker, live, s, truth)
     await asyncio.to_thread(proc.wait, s.seconds + 30)
     await asyncio.sleep(0.5)
