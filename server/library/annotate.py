@@ -13,7 +13,8 @@ of unknown BVH files can be indexed:
   down does not count, so the dip before an uppercut is not taken for the strike.
 - type, in this order: **kick** if a foot departs more than ``KICK_DEPARTURE`` and
   rises above ``KICK_HEIGHT`` (a turning walk swings a foot far in the body frame);
-  **guard** if a fist is held above the head (a high block); **punch** if a fist departs
+  **defence** (block, slip or duck, its zone, arm and cover frame: ``defences``, whose
+  docstring has the rules) unless the fastest fist strikes; **punch** if a fist departs
   fast and far and either dominates the other hand or leaves a raised guard (a walker's
   arm swing does neither); **step** if the hips travel; **guard** if the fists stay up;
   else **other**.
@@ -22,7 +23,7 @@ of unknown BVH files can be indexed:
   farthest extension. Every other peak at least half as prominent is a strike too.
 - level: contact height over the actor's height (``LEVELS``).
 
-A clip with a side (a right kick, a left step) can be mirrored
+A clip with a side (a right kick, a left step, a left block) can be mirrored
 (``sparring.server.motion.mirror``); ``mirrored`` gives its copy's annotation: the same
 frames, heights and level, sides and joints exchanged.
 
@@ -39,6 +40,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from sparring.server.library import defences
 from sparring.server.motion import joint_map, kinematics, quat, units
 from sparring.server.motion.joint_map import SIDES, JointMap
 from sparring.server.motion.mirror import swap_side_name
@@ -52,8 +54,6 @@ KICK_HEIGHT = 0.4  # a kicking foot rises above mid-thigh (kicks here: 0.64-0.89
 PUNCH_DEPARTURE = 0.12
 PUNCH_SPEED = 1.4  # x actor height per second; punches 1.8-4.4, steps' hands at most 1.3
 DOMINANCE = 1.5  # striking hand's peak speed over the other hand's
-BLOCK_ABOVE_HEAD = 0.06  # fist this far above the head joint...
-BLOCK_HOLD_S = 0.25  # ...for this long is a high block, not an uppercut
 GUARD_FIST_HEIGHT = 0.6  # median fist height of a raised guard (a standing actor's: 0.5)
 STEP_TRAVEL = 0.25
 STRIKE_RELATIVE_PROMINENCE = 0.5
@@ -79,10 +79,18 @@ class Annotation:
     notes: tuple[str, ...] = ()
     contact_frames: tuple[int, ...] = ()
     contact_height_m: float | None = None
+    defence: str | None = None  # defences: block, slip or duck...
+    zone: str | None = None  # ...what it covers: head or trunk...
+    block_joint: str | None = None  # ...a one-arm block's fist joint...
+    cover_frame: int | None = None  # ...and the frame it is in place
 
     def __post_init__(self) -> None:
-        if self.type not in ("kick", "punch", "guard", "step", "other"):
+        if self.type not in ("kick", "punch", "guard", "step", "defence", "other"):
             raise ValueError(f"unknown clip type {self.type!r}")
+        if (self.type == "defence") != (self.defence in defences.KINDS):
+            raise ValueError(f"type {self.type!r} with defence {self.defence!r}")
+        if self.type == "defence" and self.zone not in defences.ZONES:
+            raise ValueError(f"a defence covers the head or the trunk, not {self.zone!r}")
         if self.side not in (None, "left", "right"):
             raise ValueError(f"side must be left, right or None, got {self.side!r}")
         if not 0.0 <= self.confidence <= 1.0:
@@ -147,12 +155,6 @@ def level_of(height_ratio: float) -> str:
 
 def _margin(value: float, threshold: float) -> float:
     return float(np.clip(value / threshold - 1.0, 0.0, 1.0))
-
-
-def _held_above_head_s(positions: Array, jm: JointMap, k: int, h: float, dt_s: float) -> float:
-    """Time the fist spends above the head, 0 if it is still up at the end (a pose, no block)."""
-    rise = positions[:, jm[EFFECTORS[k]], 1] - positions[:, jm["head"], 1]
-    return 0.0 if rise[-1] > 0.0 else float((rise > BLOCK_ABOVE_HEAD * h).sum() * dt_s)
 
 
 def stance_forward(positions: Array, jm: JointMap) -> Array:
@@ -240,35 +242,16 @@ def _strike(kind: str, k: int, ev: _Evidence, jm: JointMap, margin: float) -> An
     )
 
 
-def _block(k: int, ev: _Evidence, jm: JointMap, held_s: float, margin: float) -> Annotation:
-    top = int(np.argmax(ev.positions[:, jm[EFFECTORS[k]], 1]))
-    return Annotation(
-        type="guard",
-        side=SIDES[k % 2],
-        strike_joint=None,
-        contact_frame=top,
-        support_joint=None,
-        actor_height_m=ev.height_m,
-        level=None,
-        confidence=margin,
-        notes=(f"high block: {SIDES[k % 2]} fist held above the head for {held_s:.2f} s",),
-        contact_frames=(top,),
-    )
-
-
 def _fists_up(ev: _Evidence, jm: JointMap) -> float:
     return float(np.median(ev.positions[:, jm.sided("fist"), 1]) / ev.height_m)
 
 
-def _punch_or_block(ev: _Evidence, jm: JointMap) -> Annotation | None:
+def _punch(ev: _Evidence, jm: JointMap) -> Annotation | None:
     k, side_margin = ev.best((0, 1))
     dep, speed = float(ev.dep[:, k].max()), float(ev.speed[:, k].max())
     if dep < PUNCH_DEPARTURE or speed < PUNCH_SPEED:
         return None
     margin = min(side_margin, _margin(dep, PUNCH_DEPARTURE), _margin(speed, PUNCH_SPEED))
-    held = _held_above_head_s(ev.positions, jm, k, ev.height_m, ev.dt_s)
-    if held >= BLOCK_HOLD_S:
-        return _block(k, ev, jm, held, margin)
     dominant = speed >= DOMINANCE * float(ev.speed[:, 1 - k].max())
     if dominant or _fists_up(ev, jm) >= GUARD_FIST_HEIGHT:
         return _strike("punch", k, ev, jm, margin)
@@ -286,6 +269,29 @@ def _still(kind: str, ev: _Evidence, side: str | None, margin: float, note: str)
         level=None,
         confidence=margin,
         notes=(note,),
+    )
+
+
+def _defence(ev: _Evidence, jm: JointMap) -> Annotation | None:
+    left = np.cross([0.0, 1.0, 0.0], stance_forward(ev.positions, jm))
+    body = defences.Body(ev.positions, jm, ev.height_m, ev.dt_s, ev.speed[:, :2], left)
+    d = defences.recognise(body)
+    if d is None:
+        return None
+    return Annotation(
+        type="defence",
+        side=d.side,
+        strike_joint=None,
+        contact_frame=None,
+        support_joint=None,
+        actor_height_m=ev.height_m,
+        level=None,
+        confidence=d.margin,
+        notes=(d.note,),
+        defence=d.defence,
+        zone=d.zone,
+        block_joint=jm.names[d.fist] if d.fist else None,
+        cover_frame=d.cover_frame,
     )
 
 
@@ -318,7 +324,7 @@ def annotate_positions(
     if dep >= KICK_DEPARTURE and rise >= KICK_HEIGHT:
         margin = min(foot_margin, _margin(dep, KICK_DEPARTURE), _margin(rise, KICK_HEIGHT))
         return _strike("kick", foot, ev, jm, margin)
-    return _punch_or_block(ev, jm) or _no_strike(ev, jm)
+    return _defence(ev, jm) or _punch(ev, jm) or _no_strike(ev, jm)
 
 
 def annotate(motion: Motion, jm: JointMap | None = None) -> Annotation:
@@ -340,7 +346,7 @@ def mirrored(ann: Mapping[str, Any], partners: Mapping[str, str]) -> dict[str, A
     out = dict(ann)
     side = out.get("side")
     out["side"] = {"left": "right", "right": "left"}.get(str(side), side)
-    for key in ("strike_joint", "support_joint"):
+    for key in ("strike_joint", "support_joint", "block_joint"):
         if out.get(key):
             out[key] = partners.get(out[key], swap_side_name(out[key]))
     out["notes"] = [*out.get("notes", ()), f"mirrored copy of a {side} clip"]

@@ -42,8 +42,8 @@ def expected_from_name(take: str) -> tuple[str, str | None]:
         return "kick", side or "right"
     if re.search(r"Jab|Cross|Hook|Uppercut", take):
         return "punch", side
-    if "Block" in take:
-        return "guard", side
+    if "Block" in take:  # a defence since issue 13 (test_annotate_defences.py has the rest)
+        return "defence", side
     if re.search(r"SideStep|Advance|Retreat", take):
         return "step", side
     return ("other" if take == "A1_Stand" else "guard"), None

@@ -1,0 +1,217 @@
+"""Defences recognised from the motion: blocks, slips and ducks.
+
+``annotate`` asks this module after the kick test and before the punch test, so a
+block's fast-rising fist is not taken for a punch. Lengths are in actor heights
+(``H``), arms in arm lengths; "guard" is the clip's first frame (takes start in guard).
+Measured ranges below are those of ``../shared/mocap`` (accad-male2, accad-male2-more,
+bandai-namco-1): blocks are ACCAD E11-E18, the slip E20, the ducks E21-E22.
+
+- **Strikes first.** No defence if the fastest fist (peak speed in the pelvis frame,
+  as ``annotate`` measures it) reaches out like a straight punch, its horizontal
+  distance from its shoulder growing by ``REACH_OUT`` arm lengths (straight punches
+  0.35-0.64, hooks 0.05-0.32, blocks at most 0.17), or moves as fast as a hook or an
+  uppercut, ``HOOK_SPEED`` (hooks and uppercuts 4.0-4.8 H/s, blocks 1.5-3.4 H/s).
+- **duck:** the head dips ``DUCK_DROP`` below where it was before and comes back up
+  (ducks 0.18-0.23 H; every other clip at most 0.14, a Bandai punch) while the hips dip
+  ``DUCK_KNEES`` (ducks 0.11 H): the knees bend. The captured ducks step 0.36 H while
+  ducking, so the feet may move. Zone head, no side; cover frame: the lowest head.
+- **slip:** both ankles stay within ``FEET_STILL`` of their start (the slip 0.01 H, blocks
+  0.01-0.68 H) while the head, over the feet, moves sideways ``SLIP_SHIFT`` (the slip
+  0.17 H; blocks with planted feet at most 0.08 H) more than forward or back, and comes
+  back. Side: where the head goes, in the stance frame; cover frame: its farthest.
+- **block:** the hips end within ``STAY`` of their start (not a step; blocks 0.01-0.06 H)
+  and the fastest fist (at least ``BLOCK_SPEED``: blocks 1.5-3.4 H/s, turns and idles
+  at most 1.2) is held: relative to the chest it stays ``BLOCK_SHIFT`` from its guard
+  place for ``HOLD_S`` (blocks 0.24-0.38 H) and comes back within ``RETURN`` of that. The
+  chest-relative place is taken in world axes, so a forearm swept across by the trunk's
+  turn counts (E16, whose arm keeps its shape). Zone head if the fist is raised by
+  ``RAISE`` over the hold (high blocks 0.23-0.36 H, others at most 0.06), else trunk.
+  Two-arm if the other fist makes the same vertical move, at least ``TWO_ARM`` of it
+  (two-arm 0.52-0.65, one-arm at most 0.28): side and fist None. Cover frame: the start
+  of the hold, the first frame from which the fist stays farthest from its guard.
+
+Pure: arrays in, a ``Defence`` or None out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sparring.server.motion.joint_map import SIDES, JointMap
+
+Array = NDArray[np.float64]
+KINDS = ("block", "slip", "duck")
+ZONES = ("head", "trunk")
+
+REACH_OUT = 0.3  # arm lengths
+HOOK_SPEED = 3.8  # H/s
+DUCK_DROP = 0.15  # H
+DUCK_KNEES = 0.06  # H
+FEET_STILL = 0.05  # H
+SLIP_SHIFT = 0.1  # H
+STAY = 0.25  # H, as annotate.STEP_TRAVEL
+BLOCK_SPEED = 1.2  # H/s
+BLOCK_SHIFT = 0.15  # H
+HOLD_S = 0.25
+RETURN = 0.5  # of the held shift
+RAISE = 0.15  # H
+TWO_ARM = 0.4  # of the blocking fist's vertical move
+IN_PLACE = 0.05  # H from the held place
+
+
+@dataclass(frozen=True)
+class Body:
+    """What the recognisers read: grounded positions ``(F, J, 3)`` metres, the actor's
+    height, the frame time, each fist's speed ``(F, 2)`` (left, right) in H/s and the
+    fighter's left at frame 0 ``(3,)``, a horizontal unit vector (the stance frame's)."""
+
+    positions: Array
+    jm: JointMap
+    height_m: float
+    dt_s: float
+    fist_speed: Array
+    left: Array
+
+    def at(self, role: str) -> Array:
+        """``(F, 3)`` one role's path in actor heights."""
+        return self.positions[:, self.jm[role]] / self.height_m
+
+    @property
+    def fastest(self) -> int:
+        """0 (left) or 1 (right): the fist with the higher peak speed."""
+        return int(np.argmax(self.fist_speed.max(axis=0)))
+
+
+@dataclass(frozen=True)
+class Defence:
+    """A recognised defence: ``fist`` is the blocking arm's fist role (None: not a block,
+    or a two-arm block); ``cover_frame`` indexes the clip; ``margin`` in [0, 1]."""
+
+    defence: str
+    zone: str
+    side: str | None
+    fist: str | None
+    cover_frame: int
+    margin: float
+    note: str
+
+
+def _margin(value: float, threshold: float) -> float:
+    return float(np.clip(value / threshold - 1.0, 0.0, 1.0))
+
+
+def horizontal(v: Array) -> Array:
+    return np.linalg.norm(v[..., [0, 2]], axis=-1)
+
+
+def reach_out(b: Body, k: int) -> float:
+    """Arm lengths by which fist ``k``'s horizontal distance from its shoulder grows."""
+    side = SIDES[k]
+    shoulder, elbow, fist = (b.at(f"{r}_{side}") for r in ("shoulder", "elbow", "fist"))
+    arm = float(np.median(np.linalg.norm(elbow - shoulder, axis=-1)))
+    arm += float(np.median(np.linalg.norm(b.at(f"wrist_{side}") - elbow, axis=-1)))
+    reach = horizontal(fist - shoulder) / arm
+    return float(reach.max() - reach[0])
+
+
+def striking(b: Body) -> bool:
+    """Whether the fastest fist strikes (reaches out, or moves as fast as a hook)."""
+    k = b.fastest
+    return reach_out(b, k) >= REACH_OUT or float(b.fist_speed[:, k].max()) >= HOOK_SPEED
+
+
+def valley(y: Array) -> tuple[float, int]:
+    """Deepest dip of ``y`` ``(F,)`` below the lower of its highest values before and
+    after, and its frame (a dip must come back up)."""
+    before = np.maximum.accumulate(y)
+    after = np.maximum.accumulate(y[::-1])[::-1]
+    depth = np.minimum(before, after) - y
+    return float(depth.max()), int(np.argmax(depth))
+
+
+def duck(b: Body) -> Defence | None:
+    drop, frame = valley(b.at("head")[:, 1])
+    knees, _ = valley(b.at("hips")[:, 1])
+    if drop < DUCK_DROP or knees < DUCK_KNEES:
+        return None
+    margin = min(_margin(drop, DUCK_DROP), _margin(knees, DUCK_KNEES))
+    note = f"duck: the head dips {drop:.2f} x height, the hips {knees:.2f}"
+    return Defence("duck", "head", None, None, frame, margin, note)
+
+
+def slip(b: Body) -> Defence | None:
+    feet = b.positions[:, b.jm.sided("ankle")] / b.height_m
+    planted = float(horizontal(feet - feet[0]).max())
+    over = b.at("head") - feet.mean(axis=1)
+    move = (over - over[0]) * np.array([1.0, 0.0, 1.0])
+    frame = int(np.argmax(horizontal(move)))
+    lateral = float(move[frame] @ b.left)
+    forward = float(np.linalg.norm(move[frame] - lateral * b.left))
+    back = float(np.linalg.norm(move[-1]))
+    if planted > FEET_STILL or back > RETURN * abs(lateral):
+        return None
+    if abs(lateral) < max(SLIP_SHIFT, forward):  # a lean back or forward is no slip
+        return None
+    side = "left" if lateral > 0 else "right"
+    note = f"slip {side}: the head moves {abs(lateral):.2f} x height sideways, feet planted"
+    return Defence("slip", "head", side, None, frame, _margin(abs(lateral), SLIP_SHIFT), note)
+
+
+def held(shift: Array, frames: int) -> tuple[float, int]:
+    """The largest shift ``(F,)`` kept for ``frames`` frames and the first of them."""
+    n = len(shift) - frames + 1
+    if n < 1:
+        return 0.0, 0
+    kept = np.lib.stride_tricks.sliding_window_view(shift, frames).min(axis=1)
+    start = int(np.argmax(kept))
+    return float(kept[start]), start
+
+
+def arrival(path: Array, start: int, frames: int) -> int:
+    """The first frame of the run through ``start`` in which ``path`` ``(F, 3)`` is within
+    ``IN_PLACE`` of its mean over ``frames`` frames from ``start`` (its held place)."""
+    place = path[start : start + frames].mean(axis=0)
+    near = np.linalg.norm(path - place, axis=-1) <= IN_PLACE
+    first = start
+    while first > 0 and near[first - 1]:
+        first -= 1
+    return first
+
+
+def _fists(b: Body) -> Array:
+    """``(F, 2, 3)`` each fist's place relative to the chest, world axes, H."""
+    return (b.positions[:, b.jm.sided("fist")] - b.positions[:, None, b.jm["chest"]]) / b.height_m
+
+
+def block(b: Body) -> Defence | None:
+    hips = b.at("hips")
+    k, speed = b.fastest, float(b.fist_speed[:, b.fastest].max())
+    if horizontal(hips[-1] - hips[0]) >= STAY or speed < BLOCK_SPEED:
+        return None
+    rel = _fists(b)
+    move = rel - rel[0]
+    frames = max(1, round(HOLD_S / b.dt_s))
+    shift, start = held(np.linalg.norm(move[:, k], axis=-1), frames)
+    if shift < BLOCK_SHIFT or np.linalg.norm(move[-1, k]) > RETURN * shift:
+        return None
+    rise = move[start : start + frames, :, 1].mean(axis=0)  # (2,) each fist's vertical move
+    zone = "head" if rise[k] >= RAISE else "trunk"
+    both = abs(rise[k]) >= RAISE and rise[1 - k] * np.sign(rise[k]) >= TWO_ARM * abs(rise[k])
+    side = None if both else SIDES[k]
+    margin = min(_margin(shift, BLOCK_SHIFT), _margin(speed, BLOCK_SPEED))
+    arms = "both arms" if both else f"{SIDES[k]} arm"
+    note = (
+        f"block, {arms}, {zone}: fist held {shift:.2f} x height off its guard, rise {rise[k]:+.2f}"
+    )
+    cover = arrival(rel[:, k], start, frames)
+    return Defence("block", zone, side, None if both else f"fist_{SIDES[k]}", cover, margin, note)
+
+
+def recognise(b: Body) -> Defence | None:
+    """The defence a clip shows, or None (a strike, or no defence)."""
+    if striking(b):
+        return None
+    return duck(b) or slip(b) or block(b)
