@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -66,6 +66,14 @@ def hit_table(clips: Sequence[ClipFeatures]) -> NDArray[np.float32]:
     return table
 
 
+def clip_info(clip: ClipFeatures) -> ClipInfo:
+    """What the file header keeps of a clip: its annotation, a defence's too."""
+    defence = asdict(clip.defence) if clip.defence else {}
+    return ClipInfo(
+        clip.name, clip.kind, clip.side, clip.strike_joint, clip.contact_frame, **defence
+    )
+
+
 def _clip_arrays(clips: Sequence[ClipFeatures]) -> dict[str, NDArray[np.generic]]:
     starts = np.array([c.n_starts for c in clips])
     boxes = [pose_boxes(c) for c in clips]
@@ -99,7 +107,11 @@ def build(
     if not clips:
         raise ValueError("no clips to build a database from")
     if not any(c.order >= 0 for c in clips):
-        raise ValueError("none of the clips is an annotated kick or punch")
+        kinds = sorted({c.kind for c in clips})
+        raise ValueError(
+            f"none of the {len(clips)} clips is an annotated kick or punch (only "
+            f"{', '.join(kinds)}): the search needs strikes (add a folder that has some)"
+        )
     arrays = _clip_arrays(clips)
     w = features.FEATURE_WEIGHTS / features.FEATURE_WEIGHTS.sum()
     aligned = cluster.procrustes(arrays["poses"].astype(np.float64), w)
@@ -123,9 +135,7 @@ def build(
     log.info("built %d clips, %d poses, %d clusters", len(clips), len(flat), len(centres))
     db = Database(
         actor_height_m=float(actor_height_m),
-        clips=tuple(
-            ClipInfo(c.name, c.kind, c.side, c.strike_joint, c.contact_frame) for c in clips
-        ),
+        clips=tuple(clip_info(c) for c in clips),
         weights=w,
         centroids=(centres.reshape(len(centres), -1, 3) / np.sqrt(w)[None, :, None]).astype(
             np.float32

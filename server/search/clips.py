@@ -49,6 +49,18 @@ def parse_order(order: str) -> int:
     return ORDERS.index(order)
 
 
+@dataclass(frozen=True)
+class DefenceInfo:
+    """A defence clip's annotation (type ``"defence"``): block, slip or duck, the zone it
+    covers (head, trunk), its blocking fist joint (None: no single arm) and the frame it
+    is in place. No order serves a defence (its order code is -1): it adds no leaves."""
+
+    defence: str
+    zone: str
+    block_joint: str | None
+    cover_frame: int
+
+
 @dataclass(frozen=True, eq=False)
 class ClipFeatures:
     """A clip as the search sees it (F frames, P = len(FEATURE_ROLES) points).
@@ -62,6 +74,7 @@ class ClipFeatures:
         roots: ``(F, 3)`` root frame of each pose: yaw_rad (the clip's facing, the same
             for every frame), x_m, z_m (the floor under the pelvis), capture coordinates.
         strike_m: ``(F, 3)`` strike point in the capture's coordinates, metres.
+        defence: a defence clip's annotation (None for the rest).
     """
 
     name: str
@@ -73,6 +86,7 @@ class ClipFeatures:
     roots: F64
     strike_m: F64
     min_lead_frames: int = 0  # start frames end this many frames before the contact
+    defence: DefenceInfo | None = None
 
     def __post_init__(self) -> None:
         f = self.poses.shape[0]
@@ -84,6 +98,10 @@ class ClipFeatures:
             )
         if self.order >= 0 and not 0 <= self.contact_frame < f:
             raise ValueError(f"{self.name}: contact frame {self.contact_frame} outside 0..{f - 1}")
+        if self.defence is not None and not 0 <= self.defence.cover_frame < f:
+            raise ValueError(
+                f"{self.name}: cover frame {self.defence.cover_frame} outside 0..{f - 1}"
+            )
 
     @property
     def order(self) -> int:
@@ -124,13 +142,14 @@ def from_motion(
     contact_frame: int,
     actor_height_m: float,
     facing_rad: float | None = None,
+    defence: DefenceInfo | None = None,
 ) -> ClipFeatures:
     """Search features of a motion (any joint-map convention, capture coordinates).
 
     ``facing_rad``: the clip's facing yaw (built-in clips: 0, the authored +Z); None
     estimates it (``features.estimate_facing``). ``actor_height_m`` is only checked:
     the postures are drawn on the canonical body (``features``), the strike path stays
-    in the capture's metres.
+    in the capture's metres. ``defence``: a defence clip's annotation, kept as it is.
     """
     if not actor_height_m > 0:
         raise ValueError(f"{name}: actor height must be positive, got {actor_height_m}")
@@ -146,4 +165,4 @@ def from_motion(
     poses = features.clip_postures(features.humanoid_cloud(motion), facing_rad)
     strike = gpos[:, skel.index(joint)] if is_strike else np.zeros((motion.n_frames, 3))
     lead = round(MIN_LEAD_S.get(kind, 0.0) / motion.frame_time_s) if is_strike else 0
-    return ClipFeatures(name, kind, side, joint, contact, poses, roots, strike, lead)
+    return ClipFeatures(name, kind, side, joint, contact, poses, roots, strike, lead, defence)

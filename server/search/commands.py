@@ -18,7 +18,7 @@ from sparring.server.search.database import Database
 
 def _configure_build(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "motions", nargs="?", help="a folder of BVH files (default: the built-in library)"
+        "motions", nargs="*", help="folders of BVH files (default: the built-in library)"
     )
     p.add_argument(
         "--annotations", help="annotations JSON (clips absent from it are auto-annotated)"
@@ -36,7 +36,7 @@ def _configure_build(p: argparse.ArgumentParser) -> None:
 def _run_build(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     items = (
-        sources.folder_items(args.motions, args.annotations)
+        sources.folders_items(args.motions, args.annotations)
         if args.motions
         else sources.library_items()
     )

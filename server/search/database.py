@@ -32,13 +32,19 @@ F64 = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class ClipInfo:
-    """A clip's identity and annotation, as stored in the file header."""
+    """A clip's identity and annotation, as stored in the file header (``strike_joint``
+    "" and ``contact_frame`` -1 for non-strikes; the last four for defences only, as
+    ``clips.DefenceInfo``: files written before them load with None)."""
 
     name: str
     kind: str
     side: str | None
     strike_joint: str
     contact_frame: int
+    defence: str | None = None
+    zone: str | None = None
+    block_joint: str | None = None
+    cover_frame: int | None = None
 
 
 @dataclass(frozen=True, eq=False)

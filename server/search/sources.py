@@ -27,7 +27,7 @@ from sparring.server.motion import mirror, units
 from sparring.server.motion.motion import Motion
 from sparring.server.search import clips as clipmod
 from sparring.server.search import store
-from sparring.server.search.clips import ClipFeatures
+from sparring.server.search.clips import ClipFeatures, DefenceInfo
 
 log = logging.getLogger(__name__)
 Progress = Callable[[str, float], None]
@@ -53,6 +53,14 @@ def _auto(motion: Motion) -> dict[str, Any]:
     return dict(annotate.annotate(motion).to_dict())
 
 
+def defence_of(ann: dict[str, Any]) -> DefenceInfo | None:
+    """A defence annotation's fields (None if the clip is not a defence)."""
+    if ann.get("type") != "defence":
+        return None
+    cover, joint = int(ann["cover_frame"]), ann.get("block_joint")
+    return DefenceInfo(str(ann["defence"]), str(ann["zone"]), joint and str(joint), cover)
+
+
 def features_of(
     motion: Motion, name: str, ann: dict[str, Any], facing_rad: float | None = None
 ) -> tuple[ClipFeatures, float]:
@@ -64,7 +72,7 @@ def features_of(
         motion, name=name, kind=str(ann["type"]), side=ann.get("side"),
         strike_joint=str(ann.get("strike_joint") or ""),
         contact_frame=-1 if contact is None else int(contact), actor_height_m=height,
-        facing_rad=facing_rad,
+        facing_rad=facing_rad, defence=defence_of(ann),
     )  # fmt: skip
     return clip, height
 
@@ -149,6 +157,19 @@ def folder_items(folder: str | Path, annotations: str | Path | None = None) -> l
     return items
 
 
+def folders_items(
+    folders: Sequence[str | Path], annotations: str | Path | None = None
+) -> list[Item]:
+    """``folder_items`` of every folder in turn (ValueError naming a file name that two of
+    them hold: a clip is named by its file)."""
+    items = [item for folder in folders for item in folder_items(folder, annotations)]
+    names = [item.file.name for item in items]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"{', '.join(twice)}: in more than one folder (clips are named by file)")
+    return items
+
+
 def library_items() -> list[Item]:
     """The built-in library (server/library/catalog.py), authored facing +Z (yaw 0)."""
     from sparring.server.library import catalog
@@ -175,6 +196,11 @@ def from_library(progress: Progress | None = None) -> tuple[list[ClipFeatures], 
     return c.clips, c.actor_height_m
 
 
+_INFO_KEYS = (
+    *("type", "side", "strike_joint", "contact_frame", "actor_height_m"),
+    *("defence", "zone", "block_joint", "cover_frame"),
+)
+
+
 def _info_dict(info: Any) -> dict[str, Any]:
-    keys = ("type", "side", "strike_joint", "contact_frame", "actor_height_m")
-    return {k: getattr(info, k, None) for k in keys}
+    return {k: getattr(info, k, None) for k in _INFO_KEYS}
