@@ -1,34 +1,38 @@
 """Defences recognised from the motion: blocks, slips and ducks.
 
-``annotate`` asks this module after the kick test and before the punch test, so a
-block's fast-rising fist is not taken for a punch. Lengths are in actor heights
-(``H``), arms in arm lengths; "guard" is the clip's first frame (takes start in guard).
-Measured ranges below are those of ``../shared/mocap`` (accad-male2, accad-male2-more,
-bandai-namco-1): blocks are ACCAD E11-E18, the slip E20, the ducks E21-E22.
+``annotate`` asks this module after the kick test (two kicks' arm swings would pass the
+block test) and before the punch test, so a block's fast-rising fist is not taken for a
+punch. Lengths are in actor heights (``H``), reach in arm lengths; a fist's "guard" is
+its place at the clip's first frame (takes start in guard). The ranges are measured on
+``../shared/mocap`` (accad-male2, accad-male2-more, bandai-namco-1), where the blocks are
+ACCAD E11-E18, the slip E20 (DodgeRight) and the ducks E21-E22.
 
 - **Strikes first.** No defence if the fastest fist (peak speed in the pelvis frame,
   as ``annotate`` measures it) reaches out like a straight punch, its horizontal
   distance from its shoulder growing by ``REACH_OUT`` arm lengths (straight punches
-  0.35-0.64, hooks 0.05-0.32, blocks at most 0.17), or moves as fast as a hook or an
-  uppercut, ``HOOK_SPEED`` (hooks and uppercuts 4.0-4.8 H/s, blocks 1.5-3.4 H/s).
+  0.35-0.64; hooks and uppercuts 0.12-0.32; blocks at most 0.21), or moves as fast as a
+  hook or an uppercut, ``HOOK_SPEED`` (hooks and uppercuts 4.0-4.8 H/s, blocks 1.5-3.4).
 - **duck:** the head dips ``DUCK_DROP`` below where it was before and comes back up
-  (ducks 0.18-0.23 H; every other clip at most 0.14, a Bandai punch) while the hips dip
-  ``DUCK_KNEES`` (ducks 0.11 H): the knees bend. The captured ducks step 0.36 H while
-  ducking, so the feet may move. Zone head, no side; cover frame: the lowest head.
-- **slip:** both ankles stay within ``FEET_STILL`` of their start (the slip 0.01 H, blocks
-  0.01-0.68 H) while the head, over the feet, moves sideways ``SLIP_SHIFT`` (the slip
-  0.17 H; blocks with planted feet at most 0.08 H) more than forward or back, and comes
-  back. Side: where the head goes, in the stance frame; cover frame: its farthest.
-- **block:** the hips end within ``STAY`` of their start (not a step; blocks 0.01-0.06 H)
-  and the fastest fist (at least ``BLOCK_SPEED``: blocks 1.5-3.4 H/s, turns and idles
-  at most 1.2) is held: relative to the chest it stays ``BLOCK_SHIFT`` from its guard
-  place for ``HOLD_S`` (blocks 0.24-0.38 H) and comes back within ``RETURN`` of that. The
-  chest-relative place is taken in world axes, so a forearm swept across by the trunk's
-  turn counts (E16, whose arm keeps its shape). Zone head if the fist is raised by
-  ``RAISE`` over the hold (high blocks 0.23-0.36 H, others at most 0.06), else trunk.
-  Two-arm if the other fist makes the same vertical move, at least ``TWO_ARM`` of it
-  (two-arm 0.52-0.65, one-arm at most 0.28): side and fist None. Cover frame: the start
-  of the hold, the first frame from which the fist stays farthest from its guard.
+  (ducks 0.18-0.23 H; a Bandai punch 0.14, every other clip at most 0.11) while the hips
+  dip ``DUCK_KNEES``, the knees bending (ducks 0.11 H). The captured ducks step 0.36 H
+  as they duck, so the feet may move. Zone head, no side; cover frame: the lowest head.
+- **slip:** both ankles stay within ``FEET_STILL`` of their start (the slip 0.01 H,
+  blocks 0.01-0.68 H) while the head, over the feet, moves sideways by ``SLIP_SHIFT``
+  and more than forward or back (the slip 0.17 H, the other clips with planted feet at
+  most 0.02), and comes back within ``RETURN`` of that. Side: where the head goes in
+  the stance frame (``annotate.stance_forward``); cover frame: its farthest.
+- **block:** the hips end within ``STAY`` of their start (not a step: blocks 0.01-0.06
+  H) and the fastest fist (``BLOCK_SPEED``: blocks 1.5-3.4 H/s; standing, getting
+  ready, bouncing and turning in place at most 1.0) is held: relative to the chest it
+  stays ``BLOCK_SHIFT`` off its guard for ``HOLD_S`` (blocks 0.24-0.38 H) and comes back
+  within ``RETURN`` of that (blocks 0.03-0.31 of it; getting ready from standing, 0.96,
+  never does). The place relative to the chest is in world axes, so a forearm that the
+  trunk's turn sweeps across counts: E16's arm keeps its shape. Zone head if the hold
+  raises the fist by ``RAISE`` (high blocks 0.23-0.36 H, the others at most 0.06), else
+  trunk. Two-arm, side and fist None, if the other fist makes the same rise or drop, at
+  least ``TWO_ARM`` of it (two-arm blocks 0.53-0.66, one-arm at most 0.25). Cover
+  frame: the fist's arrival, the first frame of its approach within ``IN_PLACE`` of
+  where it is held (its mean place over the hold).
 
 Pure: arrays in, a ``Defence`` or None out.
 """

@@ -19,12 +19,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sparring.server.library import annotate
+from sparring.server.library import annotate, defences
 from sparring.server.motion import bvh, joint_map, kinematics, mirror, units
 from sparring.server.motion.motion import Motion
 from sparring.server.search import dbfile, query
 from sparring.server.search.clips import ORDERS
 from tests.conftest import MOCAP
+from tests.library.test_annotate import DT_S, master_clip
 from tests.server.serve_process import environment
 
 FOLDERS = ("accad-male2", "accad-male2-more", "bandai-namco-1")
@@ -55,6 +56,69 @@ def motion(path: Path) -> Motion:
 @cache
 def annotated(path: Path) -> annotate.Annotation:
     return annotate.annotate(motion(path))
+
+
+# --- the rules on hand-made clips -------------------------------------------------------
+
+
+def hold(frames: int, at: int, ramp: int, length: int) -> np.ndarray:
+    """``(frames,)`` 0 -> 1 linearly over ``ramp`` frames from ``at``, 1 for ``length``, back."""
+    t = np.arange(frames, dtype=np.float64)
+    up = np.clip((t - at) / ramp, 0.0, 1.0)
+    return np.minimum(up, np.clip((at + ramp + length + ramp - t) / ramp, 0.0, 1.0))
+
+
+def test_valley_held_and_arrival_by_hand() -> None:
+    assert defences.valley(np.array([0.0, -0.1, -0.3, -0.1, 0.1])) == pytest.approx((0.3, 2))
+    assert defences.valley(np.array([0.0, -0.1, -0.2, -0.2]))[0] == 0.0  # settling: no dip
+    shift = 0.4 * hold(40, 10, 4, 10)  # in place from frame 14 to 24
+    assert defences.held(shift, 8) == pytest.approx((0.4, 14))
+    path = np.stack([shift, 0 * shift, 0 * shift], axis=1)
+    assert defences.arrival(path, 14, 8) == 14  # 0.3 at frame 13 is 0.1 away
+
+
+def test_a_raised_and_held_fist_is_a_high_block() -> None:
+    p, jm, h = master_clip(60)
+    p[:, jm["fist_left"], 1] += 0.5 * hold(60, 20, 4, 15)  # up 0.5 m in 4 frames, held 0.5 s
+    a = annotate.annotate_positions(p, DT_S, jm, h)
+    assert (a.type, a.defence, a.zone, a.side, a.block_joint) == (
+        "defence", "block", "head", "left", "LeftFist",
+    )  # fmt: skip
+    assert a.cover_frame == 24  # where it arrives (0.125 m short a frame before)
+    p[:, jm["fist_right"], 1] += 0.4 * hold(60, 20, 4, 15)  # both arms: no side, no arm
+    a = annotate.annotate_positions(p, DT_S, jm, h)
+    assert (a.defence, a.zone, a.side, a.block_joint) == ("block", "head", None, None)
+
+
+def test_a_dropped_fist_blocks_the_trunk_and_a_thrust_one_is_a_punch() -> None:
+    p, jm, h = master_clip(60)
+    low = p.copy()
+    low[:, jm["fist_right"], 1] -= 0.4 * hold(60, 20, 4, 15)
+    a = annotate.annotate_positions(low, DT_S, jm, h)
+    assert (a.defence, a.zone, a.side, a.block_joint) == ("block", "trunk", "right", "RightFist")
+    p[:, jm["fist_right"], 2] += 0.6 * hold(60, 20, 4, 15)  # held far out in front: no block
+    assert annotate.annotate_positions(p, DT_S, jm, h).type == "punch"
+
+
+def test_a_head_moved_over_planted_feet_slips_and_a_lowered_body_ducks() -> None:
+    p, jm, h = master_clip(60)
+    slip = p.copy()
+    slip[:, jm.indices(["neck", "head"]), 0] -= 0.25 * hold(60, 20, 5, 10)[:, None]
+    a = annotate.annotate_positions(slip, DT_S, jm, h)
+    assert (a.type, a.defence, a.zone, a.side, a.cover_frame) == (
+        "defence", "slip", "head", "right", 25,
+    )  # fmt: skip
+    knee = p[0, jm["knee_left"], 1]
+    upper = p[0, :, 1] > knee + 0.05  # everything above the knees goes down 0.3 m
+    p[:, upper, 1] -= 0.3 * hold(60, 20, 5, 10)[:, None]
+    a = annotate.annotate_positions(p, DT_S, jm, h)
+    assert (a.type, a.defence, a.zone, a.side, a.block_joint) == (
+        "defence", "duck", "head", None, None,
+    )  # fmt: skip
+    assert 25 <= (a.cover_frame or 0) <= 35
+
+
+# --- real takes ------------------------------------------------------------------------
 
 
 def test_the_folders_hold_the_defences_of_the_issue() -> None:
