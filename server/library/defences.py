@@ -108,6 +108,7 @@ def _margin(value: float, threshold: float) -> float:
 
 
 def horizontal(v: Array) -> Array:
+    """``(...)`` lengths of the horizontal (X, Z) parts of vectors ``(..., 3)``."""
     return np.linalg.norm(v[..., [0, 2]], axis=-1)
 
 
@@ -137,6 +138,7 @@ def valley(y: Array) -> tuple[float, int]:
 
 
 def duck(b: Body) -> Defence | None:
+    """The head and the hips dip and come back (module docstring), or None."""
     drop, frame = valley(b.at("head")[:, 1])
     knees, _ = valley(b.at("hips")[:, 1])
     if drop < DUCK_DROP or knees < DUCK_KNEES:
@@ -146,18 +148,25 @@ def duck(b: Body) -> Defence | None:
     return Defence("duck", "head", None, None, frame, margin, note)
 
 
-def slip(b: Body) -> Defence | None:
-    feet = b.positions[:, b.jm.sided("ankle")] / b.height_m
-    planted = float(horizontal(feet - feet[0]).max())
-    over = b.at("head") - feet.mean(axis=1)
-    move = (over - over[0]) * np.array([1.0, 0.0, 1.0])
+def head_shift(b: Body) -> tuple[float, float, float, int]:
+    """The head's farthest move over the midpoint of the ankles (H): its sideways part
+    (+ to the left), the rest, what remains of it at the last frame, and its frame."""
+    feet = b.positions[:, b.jm.sided("ankle")].mean(axis=1) / b.height_m
+    over = (b.at("head") - feet) * np.array([1.0, 0.0, 1.0])
+    move = over - over[0]
     frame = int(np.argmax(horizontal(move)))
     lateral = float(move[frame] @ b.left)
-    forward = float(np.linalg.norm(move[frame] - lateral * b.left))
-    back = float(np.linalg.norm(move[-1]))
-    if planted > FEET_STILL or back > RETURN * abs(lateral):
+    rest = float(np.linalg.norm(move[frame] - lateral * b.left))
+    return lateral, rest, float(np.linalg.norm(move[-1])), frame
+
+
+def slip(b: Body) -> Defence | None:
+    """The head moves sideways over planted feet and back (module docstring), or None."""
+    ankles = b.positions[:, b.jm.sided("ankle")] / b.height_m
+    lateral, rest, back, frame = head_shift(b)
+    if float(horizontal(ankles - ankles[0]).max()) > FEET_STILL or back > RETURN * abs(lateral):
         return None
-    if abs(lateral) < max(SLIP_SHIFT, forward):  # a lean back or forward is no slip
+    if abs(lateral) < max(SLIP_SHIFT, rest):  # a lean back or forward is no slip
         return None
     side = "left" if lateral > 0 else "right"
     note = f"slip {side}: the head moves {abs(lateral):.2f} x height sideways, feet planted"
@@ -185,33 +194,37 @@ def arrival(path: Array, start: int, frames: int) -> int:
     return first
 
 
-def _fists(b: Body) -> Array:
-    """``(F, 2, 3)`` each fist's place relative to the chest, world axes, H."""
-    return (b.positions[:, b.jm.sided("fist")] - b.positions[:, None, b.jm["chest"]]) / b.height_m
+def fist_moves(b: Body) -> Array:
+    """``(F, 2, 3)`` each fist's move from its guard relative to the chest, world axes, H."""
+    rel = b.positions[:, b.jm.sided("fist")] - b.positions[:, None, b.jm["chest"]]
+    return (rel - rel[0]) / b.height_m
+
+
+def zone_and_side(rise: Array, k: int) -> tuple[str, str | None]:
+    """A block's zone and side from each fist's mean rise over the hold ``(2,)`` (H): head
+    if the blocking fist ``k`` rose; no side if the other made the same rise or drop."""
+    zone = "head" if rise[k] >= RAISE else "trunk"
+    both = abs(rise[k]) >= RAISE and rise[1 - k] * np.sign(rise[k]) >= TWO_ARM * abs(rise[k])
+    return zone, None if both else SIDES[k]
 
 
 def block(b: Body) -> Defence | None:
-    hips = b.at("hips")
-    k, speed = b.fastest, float(b.fist_speed[:, b.fastest].max())
+    """The fastest fist held off its guard and brought back (module docstring), or None."""
+    k, hips = b.fastest, b.at("hips")
+    speed = float(b.fist_speed[:, k].max())
     if horizontal(hips[-1] - hips[0]) >= STAY or speed < BLOCK_SPEED:
         return None
-    rel = _fists(b)
-    move = rel - rel[0]
-    frames = max(1, round(HOLD_S / b.dt_s))
+    move, frames = fist_moves(b), max(1, round(HOLD_S / b.dt_s))
     shift, start = held(np.linalg.norm(move[:, k], axis=-1), frames)
     if shift < BLOCK_SHIFT or np.linalg.norm(move[-1, k]) > RETURN * shift:
         return None
-    rise = move[start : start + frames, :, 1].mean(axis=0)  # (2,) each fist's vertical move
-    zone = "head" if rise[k] >= RAISE else "trunk"
-    both = abs(rise[k]) >= RAISE and rise[1 - k] * np.sign(rise[k]) >= TWO_ARM * abs(rise[k])
-    side = None if both else SIDES[k]
+    rise = move[start : start + frames, :, 1].mean(axis=0)
+    zone, side = zone_and_side(rise, k)
+    arms = f"{side} arm" if side else "both arms"
+    note = f"block, {arms}, {zone}: fist held {shift:.2f} x height off guard, rise {rise[k]:+.2f}"
     margin = min(_margin(shift, BLOCK_SHIFT), _margin(speed, BLOCK_SPEED))
-    arms = "both arms" if both else f"{SIDES[k]} arm"
-    note = (
-        f"block, {arms}, {zone}: fist held {shift:.2f} x height off its guard, rise {rise[k]:+.2f}"
-    )
-    cover = arrival(rel[:, k], start, frames)
-    return Defence("block", zone, side, None if both else f"fist_{SIDES[k]}", cover, margin, note)
+    cover = arrival(move[:, k], start, frames)
+    return Defence("block", zone, side, side and f"fist_{side}", cover, margin, note)
 
 
 def recognise(b: Body) -> Defence | None:
