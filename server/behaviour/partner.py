@@ -3,8 +3,10 @@
 ``Partner`` is the part of ``World`` that watches the user's hands and feet: it keeps them
 tracked (``limbs``), judges each accepted sample against the fighters as the last tick
 showed them (``spar``: incoming strikes, hits, blocks), makes a fighter that is hit flinch,
-and has the ``defender`` plan and start defences. It appends the events it causes to the
-callable the world gives it and reads the fighters it is handed; no clock, no sockets.
+and has the ``defender`` plan and start defences. ``spar`` counts all of it per fighter,
+with the fighter's own strikes that hit or missed the user (``blow_given``). It appends
+the events it causes to the callable the world gives it and reads the fighters it is
+handed; no clock, no sockets.
 """
 
 from __future__ import annotations
@@ -64,10 +66,7 @@ class Partner:
         reason = "not in guard" if f.state != State.GUARD or busy else None
         reason = reason or self.defender.consider(fid, threat, f.character, f.root_m, f.yaw_rad)
         if reason is not None:
-            extra = {"limb": threat.limb, "target": threat.target}
-            self.emit(
-                Event("defence_skipped", threat.t_s, fighter_id=fid, reason=reason, extra=extra)
-            )
+            self._skip(fid, threat.t_s, reason, {"limb": threat.limb, "target": threat.target})
 
     def start_defence(self, fid: int, fighter: Fighter, busy: bool, now_s: float) -> None:
         """Start the defence planned for this tick, if any (in guard, no strike coming)."""
@@ -75,9 +74,7 @@ class Partner:
         if planned is None:
             return
         if fighter.state != State.GUARD or busy:
-            extra: dict[str, Any] = {"limb": planned.limb}
-            self.emit(Event("defence_skipped", now_s, fighter_id=fid,
-                                     reason="not in guard", extra=extra))  # fmt: skip
+            self._skip(fid, now_s, "not in guard", {"limb": planned.limb})
             return
         fighter.defend(planned.fit, now_s)
         fit = planned.fit
@@ -85,7 +82,20 @@ class Partner:
             "clip": fit.cover.clip, "defence": fit.cover.defence, "limb": planned.limb,
             "reaction_s": now_s - planned.seen_s, "fit_m": float(np.linalg.norm(fit.offset_m)),
         }  # fmt: skip
+        self.spar.tally(fid).defences["started"] += 1
         self.emit(Event("defence_started", now_s, fighter_id=fid, extra=started))
+
+    def _skip(self, fid: int, t_s: float, reason: str, extra: dict[str, Any]) -> None:
+        self.spar.tally(fid).defences["skipped"] += 1
+        self.emit(Event("defence_skipped", t_s, fighter_id=fid, reason=reason, extra=extra))
+
+    def blow_given(self, fid: int, hit: bool) -> None:
+        """Fighter ``fid``'s strike reached its contact: it hit the user, or missed."""
+        counts = self.spar.tally(fid)
+        if hit:
+            counts.hits_given += 1
+        else:
+            counts.misses_given += 1
 
     def show(self, fighters: dict[int, Fighter], now_s: float) -> None:
         """The fighters' bodies as shown this tick, to judge the limbs on (once tracked)."""

@@ -5,7 +5,9 @@ last tick showed it: on its way (``defence.incoming``: an event ``strike_incomin
 per strike) and touching (``defence.hits``: ``fighter_hit`` on the head, trunk or legs,
 ``strike_blocked`` on an arm). A touch counts when the limb arrives at
 ``MIN_HIT_SPEED_M_S`` or more (a hand resting on the fighter's shoulder is not a blow),
-and the next one only after the limb has left the body by ``RELEASE_M``.
+and the next one only after the limb has left the body by ``RELEASE_M``. ``SparCounts``
+keeps the totals per fighter, both ways (``GET /api/state``'s ``spar``); the partner adds
+the defences and the fighter's own strikes to them.
 """
 
 from __future__ import annotations
@@ -25,15 +27,21 @@ RELEASE_M = 0.05
 
 @dataclass
 class SparCounts:
-    """What happened between the user's limbs and one fighter since start."""
+    """What happened between the user and one fighter since start: the user's strikes seen
+    coming, landed by zone and blocked; the fighter's defences started and skipped; and the
+    fighter's own strikes that hit or missed the user (``contact`` events' ``hit``)."""
 
     incoming: int = 0
     hits_taken: dict[str, int] = field(default_factory=lambda: {"head": 0, "trunk": 0, "leg": 0})
     blocked: int = 0
+    hits_given: int = 0
+    misses_given: int = 0
+    defences: dict[str, int] = field(default_factory=lambda: {"started": 0, "skipped": 0})
 
     def summary(self) -> dict[str, object]:
         return {"incoming": self.incoming, "hits_taken": dict(self.hits_taken),
-                "blocked": self.blocked}  # fmt: skip
+                "blocked": self.blocked, "hits_given": self.hits_given,
+                "misses_given": self.misses_given, "defences": dict(self.defences)}  # fmt: skip
 
 
 @dataclass
@@ -55,8 +63,16 @@ class SparWatch:
     def show(self, fid: int, shape: hits.BodyShape, gpos_m: NDArray[np.float64]) -> None:
         """Fighter ``fid``'s joints ``(J, 3)`` as this tick shows them."""
         self.bodies[fid] = _Body(shape, gpos_m)
-        self.counts.setdefault(fid, SparCounts())
+        self.tally(fid)
         self._watch.setdefault(fid, incoming.IncomingWatch())
+
+    def tally(self, fid: int) -> SparCounts:
+        """Fighter ``fid``'s counts, to add to (made on first use)."""
+        return self.counts.setdefault(fid, SparCounts())
+
+    def summary(self, fid: int) -> dict[str, object]:
+        """Fighter ``fid``'s counts as ``/api/state`` shows them (zeros before any)."""
+        return self.counts.get(fid, SparCounts()).summary()
 
     def targets_m(self, fid: int) -> NDArray[np.float64]:
         """``(2, 3)`` the fighter's head centre and trunk (mid-spine), world."""

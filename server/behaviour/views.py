@@ -68,7 +68,7 @@ def snapshot(world: World, now_s: float) -> dict[str, Any]:
             "generation": f.generation, "root_m": _vec(f.root_m), "yaw_rad": f.yaw_rad,
             "distance_m": distance, "height_m": f.character.height_m,
             "preparing": world.preparing(fid), "head_m": _vec(f.joint_shown(HEAD_JOINT, now_s)),
-            "spar": spar.counts[fid].summary() if fid in spar.counts else None,
+            "spar": spar.summary(fid),
         })  # fmt: skip
     return {
         "server_time_s": now_s, "frame_id": world.frame_id, "tracking": head.tracking,

@@ -345,6 +345,7 @@ class World:
         head = self.tracker.pos_m
         head_error = float(np.linalg.norm(point - head)) if head is not None else None
         hit = head_error is not None and head_error <= HIT_RADIUS_M
+        self.partner.blow_given(fid, hit)
         self.last_strike = {
             "order_id": order_id,
             "order": plan.order,

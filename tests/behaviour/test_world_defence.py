@@ -11,6 +11,7 @@ and trunk. What the fighter played is read back as a body (forward kinematics,
 from __future__ import annotations
 
 import functools
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,6 +53,8 @@ class Outcome:
 class Session:
     outcomes: list[Outcome]
     played: Motion
+    events: list  # every event of the session, in order
+    counts: dict  # the fighter's ``spar`` counts at the end
 
 
 def _clear(world: World, pos: np.ndarray) -> bool:
@@ -116,9 +119,11 @@ def session(name: str, difficulty: int) -> Session:
     for limb, zone, lateral in PUNCHES:
         outcomes.append(_throw(player, t0, limb, zone, lateral))
         t0 = player.k * DT + 0.3
+    tail = player.until(t0)  # what the last hand's return to rest caused
     skel = world.fighters[0].character.skeleton
     played = Motion.from_root(skel, np.array(player.roots), np.array(player.lrots), DT)
-    return Session(outcomes, played)
+    events = [e for o in outcomes for e in o.events] + tail
+    return Session(outcomes, played, events, world.partner.spar.counts[0].summary())
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -154,6 +159,27 @@ def test_hits_and_blocks_are_counted_once_per_punch(name: str) -> None:
     for o in session(name, 5).outcomes + session(name, 1).outcomes if name == "master" else []:
         landed = [e for e in o.events if e.kind in ("fighter_hit", "strike_blocked")]
         assert len(landed) <= 1, o.kinds()
+
+
+@pytest.mark.parametrize("difficulty", [1, 5])
+def test_the_counts_are_the_events(difficulty: int) -> None:
+    """The fighter's ``spar`` counts (``/api/state``) add up its events: strikes seen, blows
+    by zone, blocks, defences started and skipped (difficulty 1 skips some, 5 hardly any)."""
+    s = session("master", difficulty)
+    n = Counter(e.kind for e in s.events)
+    zones = Counter(e.extra["zone"] for e in s.events if e.kind == "fighter_hit")
+    taken = {z: zones[z] for z in ("head", "trunk", "leg")}
+    assert s.counts == {
+        "incoming": n["strike_incoming"], "hits_taken": taken,
+        "blocked": n["strike_blocked"], "hits_given": 0, "misses_given": 0,
+        "defences": {"started": n["defence_started"], "skipped": n["defence_skipped"]},
+    }  # fmt: skip
+    # Each strike seen is answered once (a flinch into the held fist can be seen again).
+    assert n["defence_started"] + n["defence_skipped"] == n["strike_incoming"] >= len(PUNCHES)
+    assert n["defence_started"] > 0
+    if difficulty == 1:
+        reasons = {e.reason for e in s.events if e.kind == "defence_skipped"}
+        assert "not defended at this difficulty" in reasons, reasons
 
 
 @pytest.mark.parametrize("name", NAMES)

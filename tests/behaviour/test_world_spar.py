@@ -12,7 +12,7 @@ import numpy as np
 from sparring.server.behaviour.world import World
 from sparring.server.defence import hits
 from sparring.server.input.samples import PoseSample
-from tests.behaviour.test_world import DT, Q, make_world, settle, still
+from tests.behaviour.test_world import DT, Q, make_world, run, settle, still
 from tests.defence.punches import punch
 
 HEAD = np.array([0.0, 1.6, 1.2])
@@ -61,6 +61,9 @@ def test_a_punch_to_the_head_is_seen_then_lands_and_the_fighter_flinches() -> No
         "incoming": 1,
         "hits_taken": {"head": 1, "trunk": 0, "leg": 0},
         "blocked": 0,
+        "hits_given": 0,
+        "misses_given": 0,
+        "defences": {"started": 1, "skipped": 0},  # started, too late from 25 cm away
     }
     after = fighter.joints_world(hit.t_s + 0.07)  # at the flinch's peak
     shape = hits.shape_of(fighter.character.skeleton.names, fighter.character.height_m)
@@ -81,3 +84,26 @@ def test_a_punch_that_stops_short_is_seen_but_does_not_land() -> None:
     events, _ = throw(world, 6.0, short)
     assert kinds(events) == ["strike_incoming"], kinds(events)
     assert world.partner.spar.counts[0].hits_taken["head"] == 0
+
+
+def test_the_fighters_own_strikes_count_as_hits_and_misses_given() -> None:
+    """A punch at a still head hits it, the next one the user dodges: one of each, as the
+    ``contact`` events say, in the state's ``spar`` (zeros before any)."""
+    world = make_world()
+    head = (0.1, 1.55, 0.2)
+    settle(world, still(head))
+    assert world.snapshot(6.0)["fighters"][0]["spar"] == {
+        "incoming": 0, "hits_taken": {"head": 0, "trunk": 0, "leg": 0}, "blocked": 0,
+        "hits_given": 0, "misses_given": 0, "defences": {"started": 0, "skipped": 0},
+    }  # fmt: skip
+    order = {round(6.0 / DT): lambda w, t: w.order("punch-right", t)}
+    out = run(world, still(head), 6.0, 8.5, order)
+    dodge_s = 8.6  # the head leaves as soon as the target is frozen
+    order = {round(8.5 / DT): lambda w, t: w.order("punch-right", t)}
+    away = lambda t: np.array(head) + ([0.45, -0.25, 0.0] if t >= dodge_s else 0.0)  # noqa: E731
+    out += run(world, away, 8.5, 11.0, order)
+    hits = [e.extra["hit"] for e in out if getattr(e, "kind", None) == "contact"]
+    assert hits == [True, False], hits
+    spar = world.snapshot(11.0)["fighters"][0]["spar"]
+    assert (spar["hits_given"], spar["misses_given"]) == (1, 1)
+    assert spar == world.partner.spar.counts[0].summary()
