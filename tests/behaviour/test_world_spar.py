@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sparring.protocol.messages import Event
 from sparring.server.behaviour.world import World
 from sparring.server.defence import hits
 from sparring.server.input.samples import PoseSample
@@ -102,7 +103,7 @@ def test_the_fighters_own_strikes_count_as_hits_and_misses_given() -> None:
     order = {round(8.5 / DT): lambda w, t: w.order("punch-right", t)}
     away = lambda t: np.array(head) + ([0.45, -0.25, 0.0] if t >= dodge_s else 0.0)  # noqa: E731
     out += run(world, away, 8.5, 11.0, order)
-    hits = [e.extra["hit"] for e in out if getattr(e, "kind", None) == "contact"]
+    hits = [e.extra["hit"] for e in out if isinstance(e, Event) and e.kind == "contact"]
     assert hits == [True, False], hits
     spar = world.snapshot(11.0)["fighters"][0]["spar"]
     assert (spar["hits_given"], spar["misses_given"]) == (1, 1)

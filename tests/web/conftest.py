@@ -81,6 +81,7 @@ class Running:
     base: str
     token: str
     walls: dict[str, dict[str, Any]]
+    osc_port: int  # where the server reads OSC poses (UDP, loopback)
 
     def get(self, path: str) -> Any:
         with urllib.request.urlopen(self.base + path, timeout=5) as r:
@@ -95,9 +96,10 @@ def serving(log_name: str, *args: str) -> Iterator[Running]:
     with tempfile.TemporaryDirectory() as tmp:
         cfg = Path(tmp) / "sparring.toml"
         cfg.write_text(_toml_walls([FRONT, SLANTED]), encoding="utf-8")
+        osc_port = _free_udp_port()
         cmd = [
             *serve_process.command(), "--config", str(cfg), "--http-port", "0",
-            "--osc-port", str(_free_udp_port()), "--dtrack-port", "0", "--token", TOKEN, *args,
+            "--osc-port", str(osc_port), "--dtrack-port", "0", "--token", TOKEN, *args,
         ]  # fmt: skip
         with (OUT / log_name).open("w") as log:
             proc = subprocess.Popen(
@@ -105,7 +107,8 @@ def serving(log_name: str, *args: str) -> Iterator[Running]:
                 env=serve_process.environment(),
             )  # fmt: skip
             try:
-                yield Running(_wait_for_url(proc), TOKEN, {w["name"]: w for w in (FRONT, SLANTED)})
+                walls = {w["name"]: w for w in (FRONT, SLANTED)}
+                yield Running(_wait_for_url(proc), TOKEN, walls, osc_port)
             finally:
                 terminate(proc)
 

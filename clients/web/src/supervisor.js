@@ -1,8 +1,10 @@
 // The supervisor panel (/supervisor?token=TOKEN): orders by button or key, the character
-// picker, the fighter's state, each strike's outcome, and live plots of latency and errors.
+// picker, the fighter's state, each strike's outcome, the sparring both ways (spar-panel.js),
+// and live plots of latency and errors.
 // `window.panel` is its debug face (the browser tests read it).
 import { takeToken } from './address-token.js';
 import { drawBars, drawLines } from './plot.js';
+import { SparPanel } from './spar-panel.js';
 import { SupervisorLink } from './supervisor-link.js';
 
 // One key per order, as the paper's supervisor used the keyboard: a/d kick left/right, q/e
@@ -22,6 +24,7 @@ class Panel {
     this.delays = []; // [t_s, ms above the best delay seen]
     this.ticks = []; // [t_s, tick lateness p99 ms]
     this.bestOffset_ms = Infinity;
+    this.spar = new SparPanel();
     this.link = new SupervisorLink(token, { onMessage: (m) => this.receive(m), onStatus: (s) => this.status(s) });
   }
 
@@ -76,6 +79,7 @@ class Panel {
   event(m) {
     this.events.push(m);
     if (this.events.length > 200) this.events.shift();
+    this.spar.event(m);
     const id = m.order_id;
     if (m.kind === 'strike_started') this.row(id, { order: m.order, status: 'striking', clip: m.clip, search_ms: m.search_ms, latency_ms: m.latency_ms, reachable: m.reachable });
     else if (m.kind === 'contact') this.row(id, { order: m.order, status: 'contact', clip: m.clip, error_m: m.error_m, head_error_m: m.head_error_m, hit: m.hit });
@@ -113,6 +117,7 @@ class Panel {
     const offset = arrival_ms - m.server_time_s * 1000;
     if (m.server_time_s < (this.delays.at(-1)?.[0] ?? 0)) { // a restarted server restarts its time
       this.delays = []; this.ticks = []; this.bestOffset_ms = Infinity;
+      this.spar.reset();
     }
     this.bestOffset_ms = Math.min(this.bestOffset_ms, offset);
     this.delays.push([m.server_time_s, offset - this.bestOffset_ms]);
@@ -126,6 +131,7 @@ class Panel {
     $('frame').textContent = `${m.frame_id} at ${fmt(m.server_time_s, 1, ' s')}`;
     $('head').textContent = m.head_m ? m.head_m.map((v) => v.toFixed(2)).join(', ') : '–';
     this.fillCharacters(m.characters, f.character);
+    this.spar.state(m);
   }
 
   fillCharacters(names, current) {
@@ -154,6 +160,7 @@ class Panel {
       { label: 'order → strike', colour: '#ff6b8b', dots: true, points: started.map((e) => [e.t_s, e.latency_ms ?? 0]) },
       { label: 'search', colour: '#b48cff', dots: true, points: started.map((e) => [e.t_s, e.search_ms ?? 0]) },
     ], PLOT_SPAN_S);
+    this.spar.plot();
     drawBars($('error-plot'), 'error at contact', 'cm', strikes.filter((s) => s.error_m != null).map((s) => ({
       value: s.error_m * 100, colour: s.hit ? '#4fd07a' : '#ff8c42', label: s.hit ? 'hit' : 'dodge',
     })));
