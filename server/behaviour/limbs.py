@@ -22,23 +22,36 @@ HISTORY = 64  # about half a second at 120 Hz
 
 
 class LimbHistory:
-    """The last ``HISTORY`` accepted samples of one limb: times (s) and positions (m)."""
+    """The last ``HISTORY`` accepted samples of one body: times (s), positions (m) and
+    headings (yaw about +Y of the body's +Z, rad: the head's turning is the body's)."""
 
     def __init__(self) -> None:
         self._t_s = np.zeros(HISTORY)
         self._pos_m = np.zeros((HISTORY, 3))
+        self._yaw_rad = np.zeros(HISTORY)
         self._n = 0
 
-    def push(self, t_s: float, pos_m: NDArray[np.float64]) -> None:
+    def push(self, t_s: float, pos_m: NDArray[np.float64], yaw_rad: float = 0.0) -> None:
         i = self._n % HISTORY
         self._t_s[i] = t_s
         self._pos_m[i] = pos_m
+        self._yaw_rad[i] = yaw_rad
         self._n += 1
+
+    def recent_yaw(self, since_s: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Times ``(k,)`` and unwrapped headings ``(k,)`` (rad) at or after ``since_s``."""
+        order = self._order()
+        t, yaw = self._t_s[order], np.unwrap(self._yaw_rad[order])
+        keep = t >= since_s
+        return t[keep], yaw[keep]
+
+    def _order(self) -> NDArray[np.int64]:
+        n = min(self._n, HISTORY)
+        return np.arange(self._n - n, self._n) % HISTORY
 
     def recent(self, since_s: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Samples at or after ``since_s``, oldest first: times ``(k,)``, positions ``(k, 3)``."""
-        n = min(self._n, HISTORY)
-        order = (np.arange(self._n - n, self._n)) % HISTORY
+        order = self._order()
         t, pos = self._t_s[order], self._pos_m[order]
         keep = t >= since_s
         return t[keep], pos[keep]

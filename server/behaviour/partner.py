@@ -28,6 +28,7 @@ from sparring.server.config import Config
 from sparring.server.defence import hits
 from sparring.server.defence.incoming import Threat
 from sparring.server.input.samples import PoseSample
+from sparring.server.motion import quat
 
 Busy = Callable[[int], bool]  # whether a fighter has a strike being prepared
 
@@ -46,7 +47,9 @@ class Partner:
 
     def head(self, sample: PoseSample) -> None:
         """An accepted head sample."""
-        self.head_history.push(sample.t_s, sample.pos_m)
+        forward = quat.apply(sample.quat, np.array([0.0, 0.0, 1.0]))
+        yaw = float(np.arctan2(forward[0], forward[2]))
+        self.head_history.push(sample.t_s, sample.pos_m, yaw)
 
     def limb(self, sample: PoseSample, fighters: dict[int, Fighter], busy: Busy) -> bool:
         """A hand or foot sample: True if accepted (and judged)."""

@@ -84,9 +84,17 @@ class SparWatch:
         self, limb: str, t_s: float, limb_h: LimbHistory, head_h: LimbHistory
     ) -> list[Event]:
         """Events caused by the limb's newest sample (at ``t_s``)."""
-        t, pos = limb_h.recent(t_s - incoming.WINDOW_S)
-        th, ph = head_h.recent(t_s - incoming.WINDOW_S)
-        vel = incoming.velocity(t, pos) - incoming.velocity(th, ph)
+        since = t_s - incoming.WINDOW_S
+        t, pos = limb_h.recent(since)
+        th, ph = head_h.recent(since)
+        ty, yaw = head_h.recent_yaw(since)
+        body = incoming.body_velocity(
+            pos[-1],
+            ph[-1] if len(ph) else pos[-1],
+            incoming.velocity(th, ph),
+            incoming.rate(ty, yaw),
+        )
+        vel = incoming.velocity(t, pos) - body
         events: list[Event] = []
         now = incoming.LimbNow(limb, t_s, pos[-1], vel)
         for fid in self.bodies:

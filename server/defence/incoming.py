@@ -4,8 +4,10 @@ The rule, judged on every accepted sample of a limb (``assess`` of a ``LimbNow``
 the fighter's targets as they are shown now:
 
 - Velocity: the least-squares slope of the limb's samples over the last ``WINDOW_S``
-  (3-4 samples at 120 Hz: about 10 ms of lag), minus the user's head velocity over the
-  same window, so walking or leaning in with the hands up is not a strike.
+  (3-4 samples at 120 Hz: about 10 ms of lag), minus the user's body motion at the limb
+  (``body_velocity``: the head's velocity and its turning about the vertical, over the
+  same window), so walking, leaning in or turning to face the fighter with the hands up
+  is not a strike.
 - Aim: the straight path from where the limb is along that velocity passes within
   ``AIM_RADIUS_M`` of a target (the fighter's head, then its trunk), ahead of the limb.
 - Closing: the limb closes on that target at ``MIN_CLOSING_M_S`` or more, from closer
@@ -92,6 +94,23 @@ class LimbNow:
     t_s: float
     pos_m: NDArray[np.float64]
     vel_m_s: NDArray[np.float64]
+
+
+def rate(t_s: NDArray[np.float64], values: NDArray[np.float64]) -> float:
+    """Least-squares slope of ``values`` ``(k,)`` over ``t_s`` ``(k,)``; 0 under 2 samples."""
+    return float(velocity(t_s, np.column_stack((values, values, values)))[0])
+
+
+def body_velocity(
+    at_m: NDArray[np.float64],
+    head_m: NDArray[np.float64],
+    head_vel_m_s: NDArray[np.float64],
+    yaw_rate_rad_s: float,
+) -> NDArray[np.float64]:
+    """``(3,)`` the velocity a point ``at_m`` would have carried by the user's body: the
+    head's velocity plus its turn about the vertical through the head (m/s)."""
+    omega = np.array([0.0, yaw_rate_rad_s, 0.0])
+    return head_vel_m_s + np.cross(omega, at_m - head_m)
 
 
 def assess(now: LimbNow, targets_m: NDArray[np.float64]) -> Threat | None:

@@ -184,14 +184,16 @@ class Supervisor:
             if not self.authed:
                 self.server.rejects.reject("supervisor", "bad-token")
             return {"type": "auth", "ok": self.authed}
-        if kind not in ("order", "character"):
+        if kind not in ("order", "character", "autonomy"):
             return self._reject("unknown-type", f"unknown message type {kind[:40]!r}")
-        value = msg.get("order") if kind == "order" else msg.get("name")
+        value = msg.get({"order": "order", "character": "name", "autonomy": "on"}[kind])
         refusal = self._refusal(kind, value, msg.get("fighter"))
         if refusal is not None:
             shown = value[:MAX_NAME] if isinstance(value, str) else None
             return {"type": "answer", "request": kind, "value": shown, "accepted": False,
                     "order_id": None, "reason": refusal}  # fmt: skip
+        if kind == "autonomy":
+            value = "on" if value else "off"
         answer = await self.server.request(kind, str(value), msg.get("fighter"), "supervisor-ws")
         if answer.reason and answer.reason.startswith(("unknown ", "no fighter")):
             self.server.rejects.reject("supervisor", f"bad-{kind}")
@@ -209,6 +211,9 @@ class Supervisor:
         if kind == "order" and value not in ORDERS:
             self.server.rejects.reject("supervisor", "bad-order")
             return f"unknown order; expected one of {', '.join(ORDERS)}"
+        if kind == "autonomy" and not isinstance(value, bool):
+            self.server.rejects.reject("supervisor", "bad-autonomy")
+            return "on must be true or false"
         if kind == "character" and not (isinstance(value, str) and 0 < len(value) <= MAX_NAME):
             self.server.rejects.reject("supervisor", "bad-character")
             return f"name must be a string of 1 to {MAX_NAME} characters"

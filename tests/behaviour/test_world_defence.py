@@ -72,8 +72,9 @@ def world_time(world: World) -> float:
 class _Player:
     """Feeds the head at the tick rate and a limb at 120 Hz; keeps every shown pose."""
 
-    def __init__(self, world: World, t0: float) -> None:
-        self.world, self.k = world, round(t0 / DT)
+    def __init__(self, world: World, t0: float, head: bool = True) -> None:
+        """``head``: also feed the still head (False: the caller sends one)."""
+        self.world, self.k, self.head = world, round(t0 / DT), head
         self.roots: list[np.ndarray] = []
         self.lrots: list[np.ndarray] = []
 
@@ -81,7 +82,8 @@ class _Player:
         events = []
         while self.k * DT <= t_s:
             t = self.k * DT
-            self.world.offer_sample(PoseSample("head", t, HEAD, Q, "osc"))
+            if self.head:
+                self.world.offer_sample(PoseSample("head", t, HEAD, Q, "osc"))
             events += self.world.tick(t).events
             root, lrot = self.world.fighters[0].pose(t)
             self.roots.append(root)
@@ -203,7 +205,7 @@ def attacked(name: str, seconds: float = 24.0) -> list[Outcome]:
     120 Hz) in front of a fighter at difficulty 5: one outcome per punch that reaches."""
     world = make_world(fighters=[{"id": 0, "character": name}], spar={"difficulty": 5})
     settle(world, still(tuple(HEAD)))
-    player = _Player(world, 6.0)
+    player = _Player(world, 6.0, head=False)  # the attacker's head, turning as it punches
     world.offer_sample(PoseSample("hand_right", 6.0, REST, Q, "osc"))  # bodies judged from now
     player.until(6.0)
     settings = attacker.Settings(
@@ -230,9 +232,10 @@ def attacked(name: str, seconds: float = 24.0) -> list[Outcome]:
 @pytest.mark.parametrize("name", NAMES)
 def test_the_synthetic_attacker_s_punches_are_seen_in_time_and_mostly_defended(name: str) -> None:
     """Every punch that reaches is seen within 50 ms of its onset; its jabs and hooks are
-    defended. Not yet its crosses: the rear hand, thrown as the attacker turns its head to
-    the target, first moves across, so at 1 m/s it is taken for a hook and met by the side
-    block (master, kid, stocky, longlegs: 1-3 of 3-4 crosses land); all punches 0.8."""
+    defended. Not yet all its crosses: on the stocky fighter (the nearest) a cross lands
+    70 ms after its onset, before a block is in place (0.1 s), and on the kid (the attacker
+    punches down at it) no block fits and the duck lets the fist pass within 5 cm;
+    over all characters 0.85 of the punches that reach are defended."""
     outcomes = attacked(name)
     assert outcomes, name
     for o in outcomes:
@@ -243,7 +246,7 @@ def test_the_synthetic_attacker_s_punches_are_seen_in_time_and_mostly_defended(n
         assert all(o.defended for o in these), [(o.limb, o.kinds()) for o in these]
 
 
-def test_the_synthetic_attacker_is_defended_eight_times_in_ten_overall() -> None:
+def test_the_synthetic_attacker_is_defended_more_than_eight_times_in_ten_overall() -> None:
     outcomes = [o for name in NAMES for o in attacked(name)]
     assert len(outcomes) >= 30
-    assert np.mean([o.defended for o in outcomes]) >= 0.75
+    assert np.mean([o.defended for o in outcomes]) >= 0.8

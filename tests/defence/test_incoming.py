@@ -128,3 +128,29 @@ def detections_at(
         if threat is not None:
             found.append(threat)
     return found
+
+
+def test_turning_to_face_the_fighter_with_the_hands_up_is_not_a_strike() -> None:
+    """The user turns on the spot at 4 rad/s: the fist in guard, 0.3 m from the head,
+    sweeps at 1.2 m/s, all of it the body's turn (``body_velocity``), so nothing comes."""
+    head = np.array([0.0, 1.6, 0.75])
+    t = np.arange(0.0, 0.5, 1 / 120)
+    yaw = np.pi - 1.0 + 4.0 * t  # sweeping across the fighter, who is at -Z
+    arm = np.stack((0.3 * np.sin(yaw), np.full_like(t, -0.1), 0.3 * np.cos(yaw)), axis=1)
+    fist = head + arm
+    watch, found = incoming.IncomingWatch(), []
+    for k in range(len(t)):
+        keep = slice(max(0, k - 3), k + 1)
+        own = incoming.velocity(t[keep], fist[keep])
+        turn = incoming.rate(t[keep], yaw[keep])
+        vel = own - incoming.body_velocity(fist[k], head, np.zeros(3), turn)
+        threat = watch.update(incoming.LimbNow("hand_right", float(t[k]), fist[k], vel), TARGETS)
+        found += [threat] if threat is not None else []
+    assert found == []
+    assert np.linalg.norm(own) > 1.1  # what the rule would have judged without the turn
+
+
+def test_the_body_velocity_of_a_turn_by_hand() -> None:
+    v = incoming.body_velocity(np.array([1.0, 0.0, 0.0]), np.zeros(3), np.zeros(3), 2.0)
+    np.testing.assert_allclose(v, [0.0, 0.0, -2.0])  # +Y turns +X towards -Z
+    assert incoming.rate(np.array([0.0, 0.1]), np.array([1.0, 1.5])) == pytest.approx(5.0)

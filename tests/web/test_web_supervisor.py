@@ -149,3 +149,18 @@ def test_switching_the_character_changes_the_rendered_height(
     expected = HEIGHTS_M["giant"] / HEIGHTS_M["kid"]
     assert abs(giant_m / kid_m - expected) < 0.1 * expected, (kid_m, giant_m)
     assert abs(giant_px / kid_px - expected) < 0.12 * expected, (kid_px, giant_px)
+
+
+def test_the_autonomous_box_turns_autonomy_on_and_off(open_page: Any, server: Running) -> None:
+    panel = _panel(open_page, server)
+    box = panel.locator("#autonomous")
+    assert not box.is_checked() and server.get("/api/state")["autonomous"] is False
+    box.check()
+    wait_until(
+        lambda: server.get("/api/state")["autonomous"] is True, 5.0, "autonomy never turned on"
+    )
+    panel.wait_for_function("window.panel.messages.some(m => m.text === 'autonomous on accepted')")
+    box.uncheck()
+    wait_until(
+        lambda: server.get("/api/state")["autonomous"] is False, 5.0, "autonomy never paused"
+    )

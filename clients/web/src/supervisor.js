@@ -48,6 +48,10 @@ class Panel {
     else this.say(`${order}: sent`);
   }
 
+  autonomy(on) {
+    if (!this.link.send({ type: 'autonomy', on })) this.say('autonomy: not sent, no server', 'refused');
+  }
+
   character(name) {
     if (!this.link.send({ type: 'character', name })) this.say(`character ${name}: not sent, no server`, 'refused');
   }
@@ -70,7 +74,7 @@ class Panel {
   }
 
   answer(m) {
-    const what = m.request === 'order' ? m.value : `character ${m.value}`;
+    const what = m.request === 'order' ? m.value : m.request === 'autonomy' ? `autonomous ${m.value}` : `character ${m.value}`;
     if (!m.accepted) { this.say(`${what ?? m.request} refused: ${m.reason}`, 'refused'); return; }
     this.say(`${what} accepted${m.order_id != null ? ` (order ${m.order_id})` : ''}`, 'accepted');
     if (m.request === 'order') this.row(m.order_id, { order: m.value, status: 'preparing' });
@@ -113,6 +117,8 @@ class Panel {
 
   showState(m) {
     this.state = m;
+    const box = $('autonomous');
+    if (box && document.activeElement !== box) box.checked = Boolean(m.autonomous);
     const arrival_ms = performance.timeOrigin + performance.now();
     const offset = arrival_ms - m.server_time_s * 1000;
     if (m.server_time_s < (this.delays.at(-1)?.[0] ?? 0)) { // a restarted server restarts its time
@@ -175,6 +181,7 @@ function wire(panel) {
     if (order) { e.preventDefault(); panel.order(order); }
   });
   $('character-apply').onclick = () => panel.character($('character-pick').value);
+  $('autonomous').onchange = () => panel.autonomy($('autonomous').checked);
   $('token-form').onsubmit = (e) => {
     e.preventDefault();
     sessionStorage.setItem('sparring-token', $('token').value);
