@@ -285,6 +285,17 @@ def soak(sk: R) -> str:
     )
 
 
+def spar(sp: R | None) -> str:
+    if sp is None:
+        return "Not measured in this run (`sparring bench spar`).\n"
+    return (
+        "`sparring bench spar`: a real server against `sparring-replay --synthetic attacker` "
+        "(jabs, crosses and hooks at "
+        f"{sp['result']['settings']['speed_m_s']:g} m/s over OSC at 120 Hz), raw in "
+        f"spar.json:\n\n```\n{sp['table']}\n```\n"
+    )
+
+
 NOTES = """- The paper's search ran in a separate process and handed the motion over as a BVH file
   on disk (most of its 40 ms); here the search runs in the planning thread and the hand-off
   is in memory, so "order -> search starts" is a thread hand-off and "motion hand-off" is
@@ -318,6 +329,7 @@ def report(r: dict[str, R], pngs: dict[str, str]) -> str:
         "## 6. Fighters per tick at 60 Hz\n", fighters(r["fighters"], pngs["fighters"]),
         "## 7. Filmstrips\n", filmstrips(r["filmstrip"]),
         "## 8. Soak\n", soak(r["soak"]),
-        "## 9. Notes\n", NOTES,
+        "## 9. The user strikes back\n", spar(r.get("spar")),
+        "## 10. Notes\n", NOTES,
     ]  # fmt: skip
     return "\n".join(parts)

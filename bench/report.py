@@ -26,6 +26,7 @@ from sparring.bench import adapt as bench_adapt
 from sparring.bench import latency as bench_latency
 from sparring.bench import search as bench_search
 from sparring.bench import soak as bench_soak
+from sparring.bench import spar as bench_spar
 from sparring.server.search import sources
 from sparring.server.search.clips import ORDERS
 
@@ -53,6 +54,7 @@ class Settings:
     accuracy_orders: tuple[str, ...] = ORDERS
     workers: int = 2
     soak: bench_soak.Load = field(default_factory=bench_soak.Load)
+    spar: bench_spar.Settings = field(default_factory=bench_spar.Settings)
 
     @staticmethod
     def tiny() -> Settings:
@@ -64,6 +66,7 @@ class Settings:
             accuracy_orders=("punch-left", "kick-right"), workers=2,
             soak=bench_soak.Load(seconds=1.0, viewers=2, slow=1, flood_pps=200.0, idle_s=0.5,
                                  warmup_s=0.5),
+            spar=bench_spar.Settings(seconds=6.0, levels=(5,)),
         )  # fmt: skip
 
 
@@ -91,6 +94,7 @@ def sections(s: Settings, out: Path) -> dict[str, Callable[[], dict[str, Any]]]:
         "accuracy": lambda: accuracy.run(s.grid, s.characters, s.accuracy_orders, s.workers),
         "filmstrip": lambda: _filmstrips(out),
         "soak": lambda: _soak(s.soak),
+        "spar": lambda: _spar(s.spar),
     }
 
 
@@ -98,6 +102,12 @@ def _soak(load: bench_soak.Load) -> dict[str, Any]:
     """``sparring bench soak`` (its own table in the report, as it prints it)."""
     r = bench_soak.run(load)
     return {"result": r, "table": bench_soak.table(r), "load": asdict(load)}
+
+
+def _spar(settings: bench_spar.Settings) -> dict[str, Any]:
+    """``sparring bench spar`` (its own lines in the report, as it prints them)."""
+    r = bench_spar.run(settings)
+    return {"result": r, "table": bench_spar.table(r)}
 
 
 def _git(*args: str) -> str:
@@ -146,7 +156,8 @@ def run_all(s: Settings, out: Path = DEFAULT_OUT) -> Path:
 def load(out: Path) -> dict[str, dict[str, Any]]:
     """Every section's raw JSON in ``out`` (plus meta)."""
     names = [*sections(Settings(), out), "meta"]
-    return {n: json.loads((out / f"{n}.json").read_text(encoding="utf-8")) for n in names}
+    found = [n for n in names if (out / f"{n}.json").exists()]  # older reports lack some
+    return {n: json.loads((out / f"{n}.json").read_text(encoding="utf-8")) for n in found}
 
 
 def draw(r: dict[str, dict[str, Any]], out: Path) -> dict[str, str]:

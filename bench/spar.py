@@ -154,16 +154,23 @@ def run(s: Settings) -> dict[str, Any]:
     }
 
 
-def main(as_json: bool, s: Settings) -> int:
-    out = run(s)
-    if as_json:
-        print(json.dumps(out, indent=2))
-        return 0
+def table(out: dict[str, Any]) -> str:
+    """One line per difficulty level, as ``sparring bench spar`` prints it."""
+    lines = []
     for level, r in out["levels"].items():
         d, b = r["detection"], r["detection_at_next_tick"]
-        print(f"difficulty {level}: {r['punches']} punches, {r['detected']} seen, "
-              f"detection p50 {d['p50_ms']:.1f} / p99 {d['p99_ms']:.1f} ms "
-              f"(at the next tick it would be {b['p50_ms']:.1f} / {b['p99_ms']:.1f}), "
-              f"reaction p50 {r['reaction']['p50_ms']:.1f} ms, outcomes {r['outcomes']}, "
-              f"defended {r['defended_share']:.2f}")  # fmt: skip
+        lines.append(
+            f"difficulty {level}: {r['punches']} punches, {r['detected']} seen, "
+            f"detection p50 {d['p50_ms']:.1f} / p99 {d['p99_ms']:.1f} ms "
+            f"(at the next tick it would be {b['p50_ms']:.1f} / {b['p99_ms']:.1f}, "
+            f"ratio {r['ratio_to_tick_baseline'] or float('nan'):.2f}), reaction p50 "
+            f"{r['reaction']['p50_ms']:.1f} ms, of {r['reaching']} reaching: {r['outcomes']}, "
+            f"defended {r['defended_share']:.2f}"
+        )
+    return "\n".join(lines)
+
+
+def main(as_json: bool, s: Settings) -> int:
+    out = run(s)
+    print(json.dumps(out, indent=2) if as_json else table(out))
     return 0

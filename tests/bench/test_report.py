@@ -14,7 +14,8 @@ from sparring.server.search.clips import ORDERS
 
 SECTIONS = (
     "## 1. The paper's table", "## 2. Search", "## 3. Accuracy", "## 4. What the design",
-    "## 5. The server", "## 6. Fighters per tick", "## 7. Filmstrips", "## 8. Soak", "## 9. Notes",
+    "## 5. The server", "## 6. Fighters per tick", "## 7. Filmstrips", "## 8. Soak",
+    "## 9. The user strikes back", "## 10. Notes",
 )  # fmt: skip
 PAPER_ROWS = ("| order -> search starts | 3 ms |", "| 0.28 s |", "| 40 ms |", "| 88 us |",
               "| 515 us |", "| 1240 us |", "| 25-30 Hz |")  # fmt: skip
@@ -53,12 +54,14 @@ def test_every_image_the_report_links_exists_and_is_a_png(out: Path) -> None:
 
 def test_raw_json_holds_the_figures_the_report_shows(out: Path) -> None:
     for name in ("search", "adapt", "latency", "serverlat", "fighters", "order_path",
-                 "accuracy", "filmstrip", "soak", "meta"):  # fmt: skip
+                 "accuracy", "filmstrip", "soak", "spar", "meta"):  # fmt: skip
         json.loads((out / f"{name}.json").read_text(encoding="utf-8"))
     acc = json.loads((out / "accuracy.json").read_text(encoding="utf-8"))
     assert set(acc["summary"]) == {"adapted", "no_eq1", "naive"}
     # the design buys accuracy: the naive retarget misses where the pipeline hits
     assert acc["summary"]["adapted"]["error_p50_m"] < acc["summary"]["naive"]["error_p50_m"]
+    spar = json.loads((out / "spar.json").read_text(encoding="utf-8"))
+    assert spar["result"]["levels"]["5"]["punches"] >= 1 and "difficulty 5:" in spar["table"]
     meta = json.loads((out / "meta.json").read_text(encoding="utf-8"))
     assert set(meta["durations_s"]) == set(report.sections(report.Settings(), out))
 
