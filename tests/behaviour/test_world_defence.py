@@ -40,6 +40,7 @@ class Outcome:
     events: list
     onset_s: float
     clear: bool  # the path stayed CLEAR_M off the head and trunk (forearms aside)
+    reaches: bool = True  # the attacker's truth: the fist gets to its target
 
     def kinds(self) -> list[str]:
         return [e.kind for e in self.events]
@@ -200,16 +201,20 @@ def test_defending_is_a_body(name: str) -> None:
 
 
 @functools.cache
-def attacked(name: str, seconds: float = 24.0) -> list[Outcome]:
+def attacked(
+    name: str, defend: bool = True, reach_m: float = 0.95, seconds: float = 24.0
+) -> list[Outcome]:
     """The synthetic attacker (jabs, crosses, hooks at 6 m/s, head and both hands at
-    120 Hz) in front of a fighter at difficulty 5: one outcome per punch that reaches."""
-    world = make_world(fighters=[{"id": 0, "character": name}], spar={"difficulty": 5})
+    120 Hz) in front of a fighter at difficulty 5: one outcome per punch (with ``defend``,
+    only those that reach)."""
+    spar = {"difficulty": 5, "defend": defend}
+    world = make_world(fighters=[{"id": 0, "character": name}], spar=spar)
     settle(world, still(tuple(HEAD)))
     player = _Player(world, 6.0, head=False)  # the attacker's head, turning as it punches
     world.offer_sample(PoseSample("hand_right", 6.0, REST, Q, "osc"))  # bodies judged from now
     player.until(6.0)
     settings = attacker.Settings(
-        seed=1, place_m=(HEAD[0], HEAD[2]), speed_m_s=6.0, reach_m=0.95, first_s=2.0
+        seed=1, place_m=(HEAD[0], HEAD[2]), speed_m_s=6.0, reach_m=reach_m, first_s=2.0
     )
     att = attacker.Attacker(settings, lambda _t: world.partner.spar.targets_m(0)[0])
     events, t = [], 0.0
@@ -220,7 +225,7 @@ def attacked(name: str, seconds: float = 24.0) -> list[Outcome]:
         t += 1 / 120
     out = []
     for p in att.punches:
-        if p.reaches and p.end_s < seconds:
+        if (p.reaches or not defend) and p.end_s < seconds:
             t0, t1 = 6.0 + p.onset_s - 0.05, 6.0 + p.end_s
             mine = [
                 e for e in events if e.extra.get("limb") == f"hand_{p.hand}" and t0 <= e.t_s <= t1
