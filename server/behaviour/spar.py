@@ -5,9 +5,11 @@ last tick showed it: on its way (``defence.incoming``: an event ``strike_incomin
 per strike) and touching (``defence.hits``: ``fighter_hit`` on the head, trunk or legs,
 ``strike_blocked`` on an arm). A touch counts when the limb arrives at
 ``MIN_HIT_SPEED_M_S`` or more (a hand resting on the fighter's shoulder is not a blow),
-and the next one only after the limb has left the body by ``RELEASE_M``. ``SparCounts``
-keeps the totals per fighter, both ways (``GET /api/state``'s ``spar``); the partner adds
-the defences and the fighter's own strikes to them.
+and the next one only after the limb has left the body by ``RELEASE_M``; a blow met by a
+forearm is blocked, and the same limb touching the body within ``BLOCKED_S`` after is that
+blow still (a tracked hand may pass through the forearm: a real one would be stopped).
+``SparCounts`` keeps the totals per fighter, both ways (``GET /api/state``'s ``spar``);
+the partner adds the defences and the fighter's own strikes to them.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from sparring.server.defence import hits, incoming
 
 MIN_HIT_SPEED_M_S = 1.0
 RELEASE_M = 0.05
+BLOCKED_S = 0.3  # after a block, the same limb's touches are that blow, stopped
 
 
 @dataclass
@@ -58,6 +61,7 @@ class SparWatch:
         self.counts: dict[int, SparCounts] = {}
         self._watch: dict[int, incoming.IncomingWatch] = {}
         self._touching: set[tuple[int, str]] = set()
+        self._blocked_s: dict[tuple[int, str], float] = {}
         self.threats: list[tuple[int, incoming.Threat]] = []  # new ones, for the defender
 
     def show(self, fid: int, shape: hits.BodyShape, gpos_m: NDArray[np.float64]) -> None:
@@ -111,6 +115,12 @@ class SparWatch:
             self.threats.append((fid, threat))
             out.append(_incoming_event(fid, threat))
         touched = self._touch(fid, now.limb, now.pos_m, world_vel)
+        key = (fid, now.limb)
+        if touched is not None and touched.zone != "arm":
+            if now.t_s - self._blocked_s.get(key, -np.inf) < BLOCKED_S:
+                touched = None
+        elif touched is not None:
+            self._blocked_s[key] = now.t_s
         if touched is not None:
             out.append(self._touch_event(fid, now.limb, now.t_s, touched, world_vel))
         return out

@@ -255,3 +255,16 @@ def test_the_synthetic_attacker_is_defended_more_than_eight_times_in_ten_overall
     outcomes = [o for name in NAMES for o in attacked(name)]
     assert len(outcomes) >= 30
     assert np.mean([o.defended for o in outcomes]) >= 0.8
+
+
+@pytest.mark.parametrize("name", ["master", "kid", "giant"])
+def test_with_no_defence_every_reaching_punch_lands_once(name: str) -> None:
+    """Hits counted against the attacker's truth: defences off, each of its punches that
+    reaches (all of them at 0.8 m of reach: the fighter keeps this close) lands exactly
+    once, on the body or on a guarding forearm, never twice."""
+    outcomes = attacked(name, defend=False, reach_m=0.8)
+    assert len(outcomes) >= 8 and all(o.reaches for o in outcomes)
+    for o in outcomes:
+        landed = [e.kind for e in o.events if e.kind in ("fighter_hit", "strike_blocked")]
+        assert len(landed) == 1, (o.limb, o.kinds())
+        assert "defence_started" not in o.kinds()
