@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-MAX_FIT_M = 0.15
+MAX_FIT_M = 0.2  # 15 cm left the kid, punched at from above, with no block that fits
 INTERCEPT_M = 0.16  # from the target's centre: the head's radius and a forearm's
 CLEAR_M = 0.05
 FIT_COST_S_M = 0.2

@@ -238,9 +238,8 @@ def attacked(
 def test_the_synthetic_attacker_s_punches_are_seen_in_time_and_mostly_defended(name: str) -> None:
     """Every punch that reaches is seen within 50 ms of its onset; its jabs and hooks are
     defended. Not yet all its crosses: on the stocky fighter (the nearest) a cross lands
-    70 ms after its onset, before a block is in place (0.1 s), and on the kid (the attacker
-    punches down at it) no block fits and the duck lets the fist pass within 5 cm;
-    over all characters 0.85 of the punches that reach are defended."""
+    70 ms after its onset, before a block is in place (0.1 s); over all characters 0.92 of
+    the punches that reach are defended."""
     outcomes = attacked(name)
     assert outcomes, name
     for o in outcomes:
@@ -251,10 +250,10 @@ def test_the_synthetic_attacker_s_punches_are_seen_in_time_and_mostly_defended(n
         assert all(o.defended for o in these), [(o.limb, o.kinds()) for o in these]
 
 
-def test_the_synthetic_attacker_is_defended_more_than_eight_times_in_ten_overall() -> None:
+def test_the_synthetic_attacker_is_defended_nine_times_in_ten_overall() -> None:
     outcomes = [o for name in NAMES for o in attacked(name)]
     assert len(outcomes) >= 30
-    assert np.mean([o.defended for o in outcomes]) >= 0.8
+    assert np.mean([o.defended for o in outcomes]) >= 0.9
 
 
 @pytest.mark.parametrize("name", ["master", "kid", "giant"])
