@@ -98,11 +98,11 @@ class SparWatch:
             incoming.velocity(th, ph),
             incoming.rate(ty, yaw),
         )
-        vel = incoming.velocity(t, pos) - body
+        own = incoming.velocity(t, pos)  # world frame: the speed a blow lands at
         events: list[Event] = []
-        now = incoming.LimbNow(limb, t_s, pos[-1], vel)
+        now = incoming.LimbNow(limb, t_s, pos[-1], own - body)
         for fid in self.bodies:
-            events += self._judge(fid, now, incoming.velocity(t, pos))
+            events += self._judge(fid, now, own)
         return events
 
     def _judge(
