@@ -15,7 +15,7 @@ import contextlib
 import logging
 from collections.abc import AsyncIterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 from fastapi import Depends, FastAPI, Header, HTTPException, Query, Request, WebSocket
@@ -27,7 +27,7 @@ from fastapi.exception_handlers import (
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from sparring import clients
@@ -48,18 +48,36 @@ WEB = Path(clients.__file__).resolve().parent / "web"
 _REASONS = {400: "bad-request", 401: "unauthorized", 404: "not-found", 405: "method-not-allowed"}
 
 
-class OrderBody(BaseModel):
+class _Strict(BaseModel):
+    # A request body is read as written: no "TRUE" for true, no "3" for 3 (pydantic's lax
+    # mode would coerce them, and the OpenAPI schema promises the JSON types).
+    model_config = ConfigDict(strict=True)
+
+
+def _json_number(value: object) -> object:
+    if isinstance(value, bool) or not isinstance(value, int | float | None):
+        raise ValueError("must be a JSON number")
+    return value
+
+
+# JSON Schema's integer includes 3.0; strict pydantic would refuse it, lax would take "3".
+FighterIndex = Annotated[
+    int | None, Field(default=None, ge=0, le=65535, strict=False), BeforeValidator(_json_number)
+]
+
+
+class OrderBody(_Strict):
     order: Literal["kick-left", "kick-right", "punch-left", "punch-right"]
-    fighter: int | None = Field(default=None, ge=0, le=65535)
+    fighter: FighterIndex = None
 
 
-class AutonomyBody(BaseModel):
+class AutonomyBody(_Strict):
     on: bool  # the fighter picks when and how to strike on its own; false: paused
 
 
-class CharacterBody(BaseModel):
+class CharacterBody(_Strict):
     name: str = Field(min_length=1, max_length=64)
-    fighter: int | None = Field(default=None, ge=0, le=65535)
+    fighter: FighterIndex = None
 
 
 class AnswerBody(BaseModel):

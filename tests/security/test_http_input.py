@@ -50,6 +50,8 @@ def _post(live: Live, path: str, content: bytes, headers: dict[str, str] | None 
         (b'{"order": 7}', "invalid-input"),
         (b'["punch-left"]', "invalid-input"),
         (b'{"order": "kick-left", "fighter": -1}', "invalid-input"),
+        (b'{"order": "kick-left", "fighter": "0"}', "invalid-input"),
+        (b'{"order": "kick-left", "fighter": true}', "invalid-input"),
         (b"", "invalid-input"),
     ],
 )
@@ -59,6 +61,23 @@ def test_bad_order_bodies_are_422_and_counted(live: Live, body: bytes, reason: s
     assert status(response) == 422
     assert b"detail" in response
     assert _http_rejects(live)[reason] == before + 1
+
+
+@pytest.mark.parametrize(
+    ("path", "body"),
+    [
+        ("/api/autonomy", b'{"on": "TRUE"}'),
+        ("/api/autonomy", b'{"on": "true"}'),
+        ("/api/autonomy", b'{"on": 1}'),
+        ("/api/autonomy", b'{"on": "on"}'),
+        ("/api/character", b'{"name": 7}'),
+        ("/api/character", b'{"name": "kid", "fighter": "0"}'),
+    ],
+)
+def test_bodies_are_read_as_written_not_coerced(live: Live, path: str, body: bytes) -> None:
+    before = _http_rejects(live).get("invalid-input", 0)
+    assert status(_post(live, path, body)) == 422
+    assert _http_rejects(live)["invalid-input"] == before + 1
 
 
 def test_unknown_character_and_fighter_are_refused_with_a_reason(live: Live) -> None:

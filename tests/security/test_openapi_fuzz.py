@@ -14,11 +14,24 @@ import httpx
 import pytest
 import schemathesis
 from hypothesis import HealthCheck, given, settings
+from schemathesis.config import SchemathesisConfig
 
 from sparring.bench.live import Live, running
 
 AUTH = {"Authorization": "Bearer test-token"}
 EXAMPLES = 40
+# Generated bodies, valid or not, may be larger than the fixture's 4 KiB limit: 413 is how
+# the API documents that refusal, and schemathesis's default status lists omit it.
+INVALID = [400, 401, 403, 404, 405, 406, 409, 413, 415, 422, 428, 429]
+VALID = ["2xx", "3xx", 401, 403, 404, 409, 413, 429]
+CONFIG = SchemathesisConfig.from_dict(
+    {
+        "checks": {
+            "negative_data_rejection": {"expected-statuses": INVALID},
+            "positive_data_acceptance": {"expected-statuses": VALID},
+        }
+    }
+)
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +41,9 @@ def live() -> Iterator[Live]:
 
 
 def _operations(live: Live) -> list[schemathesis.APIOperation]:
-    schema = schemathesis.openapi.from_url(f"http://127.0.0.1:{live.http_port}/openapi.json")
+    schema = schemathesis.openapi.from_url(
+        f"http://127.0.0.1:{live.http_port}/openapi.json", config=CONFIG
+    )
     return [result.ok() for result in schema.get_all_operations()]
 
 
