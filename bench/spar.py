@@ -46,6 +46,8 @@ class Settings:
     # The attacker's fist reaches this far from its shoulder: an arm (0.75 m) plus the
     # turn and lean of a real punch; the fighter keeps to its own striking band.
     reach_m: float = 0.95
+    # As a boxer keeps range: each punch starts with the guard fist this far from the head.
+    range_m: float = 0.6
 
 
 def _clock_offset_s(port: int) -> float:
@@ -60,7 +62,7 @@ def _attacker(live: Remote, s: Settings, truth: Path) -> subprocess.Popen[bytes]
            "attacker", "--port", str(live.osc_port), "--server-http",
            f"http://127.0.0.1:{live.http_port}", "--punch-speed-m-s", str(s.speed_m_s),
            "--duration-s", str(s.seconds), "--seed", str(s.seed), "--truth", str(truth),
-           "--reach-m", str(s.reach_m)]  # fmt: skip
+           "--reach-m", str(s.reach_m), "--range-m", str(s.range_m)]  # fmt: skip
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([SRC, os.environ.get("PYTHONPATH", "")])}
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
 

@@ -6,6 +6,11 @@ Y up); the user's own frame faces the fighter (+Z forward, +X the user's left).
 
 - The head stands at ``place_m`` (x, z on the floor) at ``head_height_m``, swaying a few
   centimetres (under 0.05 m/s), and faces the fighter's head.
+- With ``range_m`` the attacker keeps its range, as a boxer does: in each rest between
+  punches it steps along the line to the fighter's head (as read for the punch before) so
+  that its guard fists are ``range_m`` from it, at most ``MAX_STEP_M`` per rest, on a
+  minimum-jerk ramp over the rest's first ``STEP_S`` (about 1 m/s at its peak); it
+  stands still while it punches.
 - The hands rest in a guard in front of the chin: 0.25 m forward, 0.15 m to each side,
   0.10 m under the head, turning with the head.
 - Punches, one at a time, from a seeded schedule: ``jab`` (the lead, left, hand straight),
@@ -24,7 +29,8 @@ Ground truth per punch (``Punch``, times on the replay's clock, seconds from its
 - ``onset_s``: the first time after ``start_s`` at which the hand's world speed reaches
   ``ONSET_SPEED_M_S`` (0.2 m/s), solved exactly on the stroke's profile (a few ms after
   ``start_s``). Before it, since the previous punch ended, the hand rests in the guard,
-  moving only with the head's sway (under 0.05 m/s).
+  moving only with the head (its sway, under 0.05 m/s, and with ``range_m`` its step,
+  done 0.2 s or more before the next start).
 - ``peak_s``: the stroke's peak speed, ``speed_m_s``.
 - ``contact_s``: the first time the hand's path comes closest to ``target_m``, and
   ``closest_m`` that distance (0 when ``reaches``; the end of the way out for a straight
@@ -62,6 +68,8 @@ HOOK_BULGE_M = 0.2
 HOLD_S = 0.04
 RETURN_SLOWER = 1.5
 MIN_STROKE_M = 0.05  # a target this close to the fist is not punched at
+MAX_STEP_M = 0.4
+STEP_S = 0.6
 _MIRROR = np.array([-1.0, 1.0, 1.0])  # left -> right in the user's frame
 _FORWARD = np.array([0.0, 0.0, 1.0])
 
@@ -78,8 +86,11 @@ class Settings:
     speed_m_s: float | None = None
     reach_m: float = REACH_M
     first_s: float = 1.0
+    range_m: float | None = None  # guard fists to the fighter's head; None: stand still
 
     def __post_init__(self) -> None:
+        if self.range_m is not None and not 0.2 <= self.range_m <= 2.0:
+            raise ValueError(f"range_m must be within 0.2..2, got {self.range_m}")
         if self.speed_m_s is not None and not 0.5 <= self.speed_m_s <= 30.0:
             raise ValueError(f"speed_m_s must be within 0.5..30, got {self.speed_m_s}")
         if self.reach_m <= float(np.linalg.norm(GUARD_M - SHOULDER_M)):
@@ -91,10 +102,13 @@ def _ramp(x: float) -> float:
     return float(smoothstep5(np.asarray(x, dtype=np.float64)))
 
 
-def head_m(settings: Settings, t_s: float) -> Array:
-    """``(3,)`` the head at ``t_s``: ``place_m`` at head height, swaying (peak 0.05 m/s)."""
+def head_m(
+    settings: Settings, t_s: float, place_m: tuple[float, float] | Array | None = None
+) -> Array:
+    """``(3,)`` the head at ``t_s``: at ``place_m`` (x, z; default the settings') at head
+    height, swaying (peak 0.05 m/s)."""
     w = 2.0 * np.pi * t_s
-    x, z = settings.place_m
+    x, z = settings.place_m if place_m is None else (float(place_m[0]), float(place_m[1]))
     sway = (0.03 * np.sin(w / 4.7), 0.01 * np.sin(w / 3.1), 0.02 * np.sin(w / 6.3 + 1.0))
     return np.array((x, settings.head_height_m, z)) + sway
 
@@ -188,10 +202,40 @@ class Attacker:
         self._target_at = target_at
         self._rng = np.random.default_rng(settings.seed)
         first = np.asarray(target_at(0.0), dtype=np.float64)
+        place = np.array(settings.place_m, dtype=np.float64)
+        # (start_s, from, to): the feet's moves on the floor (x, z), one per rest at most
+        self._moves: list[tuple[float, Array, Array]] = [(0.0, place, place)]
         yaw0 = heading_to(head_m(settings, 0.0), first)
+        self._step_towards(0.0, first)
         # (start_s, end_s, from, to): the head turns towards each punch's target meanwhile
         self._turns: list[tuple[float, float, float, float]] = [(0.0, 1.0, yaw0, yaw0)]
         self._next_s = settings.first_s
+
+    def place_at(self, t_s: float) -> Array:
+        """``(2,)`` where the attacker stands (x, z) at ``t_s``, stepping with its range."""
+        i = max(bisect.bisect_right(self._moves, t_s, key=lambda move: move[0]) - 1, 0)
+        start, a, b = self._moves[i]
+        return a + (b - a) * _ramp((t_s - start) / STEP_S)
+
+    def head_at(self, t_s: float) -> Array:
+        """``(3,)`` the head at ``t_s``."""
+        return head_m(self.settings, t_s, self.place_at(t_s))
+
+    def _step_towards(self, start_s: float, target: Array) -> None:
+        """Plan the step of the rest from ``start_s`` that keeps ``range_m`` to ``target``."""
+        if self.settings.range_m is None:
+            return
+        here = self.place_at(start_s)
+        way = target[[0, 2]] - here
+        dist = float(np.linalg.norm(way))
+        if dist < 1e-6:
+            return
+        # facing the target, a guard fist is GUARD_M off the head: to its side, under, ahead
+        side, under, ahead = GUARD_M
+        rise = float(target[1]) - self.settings.head_height_m - float(under)
+        flat = np.sqrt(max(self.settings.range_m**2 - side**2 - rise**2, 0.0))
+        move = float(np.clip(dist - ahead - flat, -MAX_STEP_M, MAX_STEP_M))
+        self._moves.append((start_s, here, here + move * way / dist))
 
     def yaw_at(self, t_s: float) -> float:
         """Where the user faces at ``t_s`` (yaw about +Y, 0 facing +Z), radians."""
@@ -202,14 +246,14 @@ class Attacker:
     def guard(self, t_s: float, hand: str) -> Pose:
         """A hand's guard pose at ``t_s``: position ``(3,)`` and rotation ``(4,)``."""
         yaw = self.yaw_at(t_s)
-        pos = in_user_frame(head_m(self.settings, t_s), yaw, GUARD_M, hand)
+        pos = in_user_frame(self.head_at(t_s), yaw, GUARD_M, hand)
         return pos, quat.yaw_rotation(yaw)
 
     def poses_at(self, t_s: float) -> dict[str, Pose]:
         """Every body's pose at ``t_s``: ``{name: (pos (3,) m, quat (4,) x,y,z,w)}``."""
         self._throw_until(t_s)
         yaw = self.yaw_at(t_s)
-        poses = {"head": (head_m(self.settings, t_s), quat.yaw_rotation(yaw))}
+        poses = {"head": (self.head_at(t_s), quat.yaw_rotation(yaw))}
         punch = self._punch_at(t_s)
         for hand in ("left", "right"):
             pose = self.guard(t_s, hand)
@@ -242,9 +286,10 @@ class Attacker:
         target = np.array(self._target_at(start_s), dtype=np.float64)
         punch = self._punch(start_s, kind, hand, speed, target)
         self._next_s = (punch.end_s if punch is not None else start_s) + rest
+        self._step_towards(punch.end_s if punch is not None else start_s, target)
         if punch is not None:
             self.punches.append(punch)
-            head = head_m(self.settings, start_s)
+            head = self.head_at(start_s)
             turn = (self.yaw_at(start_s), heading_to(head, target))
             self._turns.append((start_s, punch.end_s, *turn))
 
@@ -269,7 +314,7 @@ class Attacker:
     ) -> tuple[Array, Array] | None:
         """The stroke's ``(N, 3)`` points and the ``(3,)`` shoulder of a punch starting at
         ``start_s``; None if the target is at the fist already."""
-        head, yaw = head_m(self.settings, start_s), self.yaw_at(start_s)
+        head, yaw = self.head_at(start_s), self.yaw_at(start_s)
         guard = in_user_frame(head, yaw, GUARD_M, hand)
         shoulder = in_user_frame(head, yaw, SHOULDER_M, hand)
         reach = self.settings.reach_m

@@ -57,6 +57,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="where the attacker stands on the floor (default 0,-0.4)",
     )
     a.add_argument("--reach-m", type=float, default=attacker.REACH_M, help="shoulder to fist")
+    a.add_argument(
+        "--range-m",
+        type=float,
+        help="keep this distance from the guard fists to the fighter's head, stepping between"
+        " punches (default: stand at --attacker-at)",
+    )
     a.add_argument("--truth", help="write each punch's ground truth to this JSONL file")
     a.add_argument(
         "--dtrack-ids",
@@ -124,7 +130,7 @@ def attacker_job(args: argparse.Namespace, port: int, files: ExitStack) -> Job:
         raise ValueError("--file replays a recording, --synthetic attacker makes its own")
     settings = attacker.Settings(
         seed=args.seed, place_m=args.attacker_at, speed_m_s=args.punch_speed_m_s,
-        reach_m=args.reach_m,
+        reach_m=args.reach_m, range_m=args.range_m,
     )  # fmt: skip
     truth = None
     if args.truth:  # opened here so that a bad path is a usage error; the stack closes it

@@ -202,10 +202,15 @@ def test_defending_is_a_body(name: str) -> None:
 
 @functools.cache
 def attacked(
-    name: str, defend: bool = True, reach_m: float = 0.95, seconds: float = 24.0
+    name: str,
+    defend: bool = True,
+    reach_m: float = 0.95,
+    seconds: float = 24.0,
+    range_m: float | None = 0.6,
 ) -> list[Outcome]:
     """The synthetic attacker (jabs, crosses, hooks at 6 m/s, head and both hands at
-    120 Hz) in front of a fighter at difficulty 5: one outcome per punch (with ``defend``,
+    120 Hz; keeping ``range_m`` from its guard to the fighter's head, or None: standing
+    still) in front of a fighter at difficulty 5: one outcome per punch (with ``defend``,
     only those that reach)."""
     spar = {"difficulty": 5, "defend": defend}
     world = make_world(fighters=[{"id": 0, "character": name}], spar=spar)
@@ -214,7 +219,12 @@ def attacked(
     world.offer_sample(PoseSample("hand_right", 6.0, REST, Q, "osc"))  # bodies judged from now
     player.until(6.0)
     settings = attacker.Settings(
-        seed=1, place_m=(HEAD[0], HEAD[2]), speed_m_s=6.0, reach_m=reach_m, first_s=2.0
+        seed=1,
+        place_m=(HEAD[0], HEAD[2]),
+        speed_m_s=6.0,
+        reach_m=reach_m,
+        first_s=2.0,
+        range_m=range_m,
     )
     att = attacker.Attacker(settings, lambda _t: world.partner.spar.targets_m(0)[0])
     events, t = [], 0.0
@@ -235,25 +245,20 @@ def attacked(
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_the_synthetic_attacker_s_punches_are_seen_in_time_and_mostly_defended(name: str) -> None:
-    """Every punch that reaches is seen within 50 ms of its onset; its jabs and hooks are
-    defended. Not yet all its crosses: on the stocky fighter (the nearest) a cross lands
-    70 ms after its onset, before a block is in place (0.1 s); over all characters 0.92 of
-    the punches that reach are defended."""
+def test_the_synthetic_attacker_s_punches_are_seen_in_time_and_defended(name: str) -> None:
+    """Every punch that reaches is seen within 50 ms of its onset, and nine in ten are
+    defended, on every character: jabs, crosses and hooks at 6 m/s thrown from 0.6 m (the
+    attacker keeps that range, stepping between punches). Standing still at the fighter's
+    guard distance instead, the stocky fighter (the nearest) took crosses thrown from
+    0.3-0.4 m, landing 70 ms after their onset: before any block is in place (0.1 s)."""
     outcomes = attacked(name)
-    assert outcomes, name
+    assert len(outcomes) >= 8, name
+    assert {o.limb.split()[0] for o in outcomes} == {"jab", "cross", "hook"}
     for o in outcomes:
         seen = [e for e in o.events if e.kind == "strike_incoming"]
         assert seen and 0.0 < seen[0].t_s - o.onset_s <= 0.05, (o.limb, o.kinds())
-    for kind in ("jab", "hook"):
-        these = [o for o in outcomes if o.limb.startswith(kind)]
-        assert all(o.defended for o in these), [(o.limb, o.kinds()) for o in these]
-
-
-def test_the_synthetic_attacker_is_defended_nine_times_in_ten_overall() -> None:
-    outcomes = [o for name in NAMES for o in attacked(name)]
-    assert len(outcomes) >= 30
-    assert np.mean([o.defended for o in outcomes]) >= 0.9
+    share = np.mean([o.defended for o in outcomes])
+    assert share >= 0.9, [(o.limb, o.kinds()) for o in outcomes if not o.defended]
 
 
 @pytest.mark.parametrize("name", ["master", "kid", "giant"])
@@ -261,7 +266,7 @@ def test_with_no_defence_every_reaching_punch_lands_once(name: str) -> None:
     """Hits counted against the attacker's truth: defences off, each of its punches that
     reaches (all of them at 0.8 m of reach: the fighter keeps this close) lands exactly
     once, on the body or on a guarding forearm, never twice."""
-    outcomes = attacked(name, defend=False, reach_m=0.8)
+    outcomes = attacked(name, defend=False, reach_m=0.8, range_m=None)
     assert len(outcomes) >= 8 and all(o.reaches for o in outcomes)
     for o in outcomes:
         landed = [e.kind for e in o.events if e.kind in ("fighter_hit", "strike_blocked")]

@@ -191,3 +191,27 @@ def test_settings_that_cannot_be_are_refused() -> None:
         Settings(speed_m_s=0.0)
     with pytest.raises(ValueError, match="reach_m"):
         Settings(reach_m=0.2)
+    with pytest.raises(ValueError, match="range_m"):
+        Settings(range_m=0.1)
+
+
+@pytest.mark.parametrize("start_gap_m", [0.25, 0.6, 0.9])
+def test_with_a_range_it_steps_between_punches_to_throw_from_that_range(start_gap_m: float) -> None:
+    """Standing too close, at range, or too far: each punch after the first rest starts with
+    the guard fist 0.6 m from the target (0.4 m of step per rest at most), and the user
+    stands still while punching and steps at a walker's speed."""
+    place = Settings().place_m
+    target = np.array([place[0], 1.5, place[1] + start_gap_m + 0.25])
+    a = Attacker(Settings(seed=2, range_m=0.6), still(target))
+    punches = thrown(a, 16.0)
+    assert len(punches) >= 5
+    for p in punches:
+        gap = float(np.linalg.norm(p.target_m - p.stroke.points_m[0]))
+        assert gap == pytest.approx(0.6, abs=0.03), (p.index, gap)  # the sway aside
+        heads = hand_track(a, "head", p.start_s, p.end_s)[1]
+        assert speeds(heads).max() < 0.06  # only the sway
+    heads = hand_track(a, "head", 0.0, 16.0)[1]
+    assert speeds(heads).max() < 1.3
+    # facing the target, the head moved back (too close), stayed (at range) or came in
+    moved = float(heads[-1][2] - heads[0][2])
+    assert np.sign(round(moved, 1)) == np.sign(round(start_gap_m - 0.6, 1)), moved
