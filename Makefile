@@ -25,8 +25,12 @@ lint: setup
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy
 
+# Two processes per machine core count (pytest-xdist), whole files to one worker so module
+# fixtures are built once; the browser tests after, in a process of their own (Playwright's
+# sync API leaves an asyncio loop running in the thread that used it).
 pytest: setup
-	$(PY) -m pytest
+	$(PY) -m pytest -n auto --dist loadfile --ignore=tests/web
+	$(PY) -m pytest tests/web
 
 test: lint pytest
 
