@@ -6,8 +6,9 @@ the level's share, so a session replays the same) and after what reaction time. 
 defence is chosen and fitted by ``defence.choose`` from the library's defence clips on
 the fighter's character, with the strike's path in the fighter's root frame; it starts
 on the first tick at or after detection + reaction (level 5: that very tick). A fighter
-defends from its guard only: while it steps or strikes the threat is let through, with
-that reason in the ``defence_skipped`` event.
+defends from its guard, or blocks while it steps (``blocks_only``: its feet are the
+step's, so it cannot slip or duck; fitted in the frame of the body shown mid-step); while
+it strikes the threat is let through, with that reason in the ``defence_skipped`` event.
 """
 
 from __future__ import annotations
@@ -92,7 +93,7 @@ class Defender:
 
     def consider(
         self, fid: int, threat: Threat, character: Character, root_m: NDArray[np.float64],
-        yaw_rad: float,
+        yaw_rad: float, blocks_only: bool = False,
     ) -> str | None:  # fmt: skip
         """Plan a defence against ``threat``; None, or why there will be none."""
         if self._rng.random() >= self.level.share:
@@ -106,9 +107,16 @@ class Defender:
         if threat.curved:  # a hook comes round: it arrives from the side its hand is on
             pos = aim + HOOK_FROM_M * np.array([np.sign(pos[0] - aim[0]) or 1.0, 0.0, 0.3])
             vel = aim - pos
-        fit = choose.choose(self.covers_of(character), threat.target, pos, vel, gap, aim)
+        covers = self.covers_of(character)
+        if blocks_only:
+            covers = [c for c in covers if c.defence == "block"]
+        fit = choose.choose(covers, threat.target, pos, vel, gap, aim)
         if fit is None:
-            return "no defence fits the strike's path"
+            return (
+                "no block fits the strike's path while stepping"
+                if blocks_only
+                else ("no defence fits the strike's path")
+            )
         start = threat.t_s + self.level.reaction_s
         self.planned[fid] = Planned(fit, threat.t_s, start, threat.limb)
         return None

@@ -4,7 +4,8 @@ The fighter stands on the floor at ``root_m`` facing ``yaw_rad``. It plays one c
 at a time (the guard loop, a step, a strike), placed in its root frame; changes of
 clip and of character cross-fade from the last pose shown, so nothing pops. It
 moves only by stepping, and turns only while stepping, so planted feet do not
-glide. Time is passed in (``now_s``); nothing here reads a clock or a socket.
+glide. A block can be raised over a step (``layering``: the upper body only). Time is
+passed in (``now_s``); nothing here reads a clock or a socket.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from sparring.server.adapt import footing
 from sparring.server.behaviour import locomotion
 from sparring.server.behaviour.clips import ClipLibrary, anchored, on_character, root_travel_m
 from sparring.server.behaviour.covering import Cover
+from sparring.server.behaviour.layering import UpperLayer, upper_body
 from sparring.server.behaviour.strike import StrikePlan
 from sparring.server.behaviour.tracking import HeadState
 from sparring.server.defence import choose, react
@@ -104,6 +106,7 @@ class Fighter:
         self._contacts: dict[int, tuple[Motion, NDArray[np.bool_]]] = {}
         self._flinch: tuple[float, NDArray[np.float64], str] | None = None  # (t_s, push, zone)
         self._cover: Cover | None = None  # a block's arm fitted to the strike's path
+        self._layer: UpperLayer | None = None  # a block raised while stepping
         self.playing = self._start("guard", now_s, self.yaw_rad, fade=False)
 
     # -- clips -------------------------------------------------------------------
@@ -217,20 +220,46 @@ class Fighter:
         self._last_pose = None
         self._shown = None
         self._fade = None
+        self._layer = None
         self.footing.reset()
 
     def back_to_guard(self, now_s: float) -> None:
         """Guard where it stands, cross-fading from the last pose shown (after a fault)."""
+        self._layer = None
         self.playing = self._start("guard", now_s, self.yaw_rad)
         self.state = State.GUARD
 
     def defend(self, fit: choose.Fit, now_s: float) -> None:
         """Play a defence fitted to a strike (``defence.choose``) from where the fighter is."""
+        self._layer = None
         self.playing = self._start(fit.cover.clip, now_s, self.yaw_rad, kind="defence")
         offset = quat.apply(quat.yaw_rotation(self.yaw_rad), fit.offset_m)
         end_s = self.playing.motion.duration_s
         self._cover = Cover(now_s, fit.cover.fist, offset, fit.cover.cover_s, end_s)
         self.state = State.DEFENDING
+
+    def block_stepping(self, fit: choose.Fit, now_s: float) -> None:
+        """Raise a fitted block (fitted in ``facing_shown``'s frame) over the running step:
+        its upper body only (``layering``), the legs stepping on."""
+        motion = self.clip_motion(fit.cover.clip)
+        self._layer = UpperLayer(motion, now_s, upper_body(self.character.skeleton))
+        root, yaw = self.facing_shown(now_s)
+        turn = quat.yaw_rotation(yaw)
+        offset = quat.apply(turn, fit.offset_m)
+        assert fit.cover.forearm_m is not None  # a block
+        aim = root + quat.apply(turn, fit.cover.forearm_m + fit.offset_m)
+        self._cover = Cover(
+            now_s, fit.cover.fist, offset, fit.cover.cover_s, motion.duration_s, aim
+        )
+        self._shown = None
+
+    def stepping(self) -> bool:
+        return self.playing.kind == "step"
+
+    def facing_shown(self, now_s: float) -> tuple[NDArray[np.float64], float]:
+        """Where the body shown stands: ``(3,)`` the floor under its hips (m) and its
+        facing (rad), the frame a defence is fitted in while the root is mid-step."""
+        return self._shown_pose(now_s)[0] * [1.0, 0.0, 1.0], self.playing.yaw(now_s)
 
     def can_strike(self) -> str | None:
         """None if a strike may start now, else the reason it may not."""
@@ -251,6 +280,7 @@ class Fighter:
             0.0 if abs(ticks - round(ticks)) * tick_s < 1e-6 else (ticks - np.floor(ticks)) * tick_s
         )
         start = now_s - float(lead_s)
+        self._layer = None  # a block raised while stepping: the strike fades in from it
         self._fade_from_last(now_s, plan.blend_in_s)
         origin = self.root_m.copy()
         self.playing = _Playing(
@@ -319,6 +349,7 @@ class Fighter:
         """Change body at once; the pose cross-fades so the switch does not pop."""
         self._fade_from_last(now_s, CHARACTER_FADE_S)
         self.character = character
+        self._layer = None
         self.generation = (self.generation + 1) % 65536
         p = self.playing
         if p.kind == "strike" and p.plan is not None:
@@ -357,7 +388,11 @@ class Fighter:
             now_s,
             settle=p.kind == "guard",
         )
-        if p.kind == "defence" and self._cover is not None:
+        layered = self._layer is not None and now_s < self._layer.end_s
+        if self._layer is not None:
+            pose = self._layer.apply(pose, now_s)
+            self._layer = self._layer if layered else None
+        if (p.kind == "defence" or layered) and self._cover is not None:
             pose = self._cover.apply(self.character.skeleton, pose, now_s)
         self._last_pose = pose  # without the flinch: fades start from the clips' poses
         pose = self._flinched(pose, now_s)

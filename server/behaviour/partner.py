@@ -70,8 +70,12 @@ class Partner:
     def _consider(self, fid: int, f: Fighter, threat: Threat, busy: bool) -> None:
         if self.defender is None:
             return
-        reason = "not in guard" if f.state != State.GUARD or busy else None
-        reason = reason or self.defender.consider(fid, threat, f.character, f.root_m, f.yaw_rad)
+        stepping = f.state == State.MOVING and f.stepping()
+        reason = "not in guard" if busy or not (f.state == State.GUARD or stepping) else None
+        root, yaw = f.facing_shown(threat.t_s) if stepping else (f.root_m, f.yaw_rad)
+        reason = reason or self.defender.consider(
+            fid, threat, f.character, root, yaw, blocks_only=stepping
+        )
         if reason is not None:
             self._skip(fid, threat.t_s, reason, {"limb": threat.limb, "target": threat.target})
 
@@ -80,14 +84,22 @@ class Partner:
         planned = None if self.defender is None else self.defender.due(fid, now_s)
         if planned is None:
             return
-        if fighter.state != State.GUARD or busy:
+        stepping = fighter.state == State.MOVING and fighter.stepping()
+        if busy or not (fighter.state == State.GUARD or stepping):
             self._skip(fid, now_s, "not in guard", {"limb": planned.limb})
             return
-        fighter.defend(planned.fit, now_s)
+        if stepping and planned.fit.cover.defence != "block":
+            self._skip(fid, now_s, "stepping: only a block can be raised", {"limb": planned.limb})
+            return
+        if stepping:
+            fighter.block_stepping(planned.fit, now_s)
+        else:
+            fighter.defend(planned.fit, now_s)
         fit = planned.fit
         started: dict[str, Any] = {
             "clip": fit.cover.clip, "defence": fit.cover.defence, "limb": planned.limb,
             "reaction_s": now_s - planned.seen_s, "fit_m": float(np.linalg.norm(fit.offset_m)),
+            "stepping": stepping,
         }  # fmt: skip
         self.spar.tally(fid).defences["started"] += 1
         self.emit(Event("defence_started", now_s, fighter_id=fid, extra=started))

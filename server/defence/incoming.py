@@ -9,7 +9,8 @@ the fighter's targets as they are shown now:
   same window), so walking, leaning in or turning to face the fighter with the hands up
   is not a strike.
 - Aim: the straight path from where the limb is along that velocity passes within
-  ``AIM_RADIUS_M`` of a target (the fighter's head, then its trunk), ahead of the limb.
+  ``AIM_RADIUS_M`` of a target (the fighter's head or its trunk, the nearer if both),
+  ahead of the limb: a punch from the chin down at the belly passes near the head too.
 - Closing: the limb closes on that target at ``MIN_CLOSING_M_S`` or more, from closer
   than ``MAX_RANGE_M``; the predicted time to contact is distance over closing speed
   (an upper bound: a punch still accelerates).
@@ -121,40 +122,48 @@ def assess(now: LimbNow, targets_m: NDArray[np.float64]) -> Threat | None:
 
 
 def _straight(now: LimbNow, targets_m: NDArray[np.float64]) -> Threat | None:
-    limb, t_s, pos_m, vel_m_s = now.limb, now.t_s, now.pos_m, now.vel_m_s
-    speed = float(np.linalg.norm(vel_m_s))
+    """The target whose straight path the limb is on, nearest to it if several are."""
+    speed = float(np.linalg.norm(now.vel_m_s))
     if speed < MIN_CLOSING_M_S:
         return None
+    best: Threat | None = None
     for name, target in zip(TARGETS, targets_m, strict=True):
-        to_target = target - pos_m
-        distance = float(np.linalg.norm(to_target))
-        closing = float(to_target @ vel_m_s) / max(distance, 1e-9)
+        distance, closing = _closing(now, target)
         if closing < MIN_CLOSING_M_S or distance > MAX_RANGE_M:
             continue
-        along = float(to_target @ vel_m_s) / speed**2  # seconds to the nearest point
-        aim = pos_m + along * vel_m_s
-        miss = float(np.linalg.norm(target - aim))
-        if miss <= AIM_RADIUS_M:
-            ttc = distance / closing
-            return Threat(limb, name, t_s, pos_m, vel_m_s, aim, miss, closing, ttc, vel_m_s)
-    return None
+        aim, miss = _aim(now, target, speed)
+        if miss <= AIM_RADIUS_M and (best is None or miss < best.miss_m):
+            best = Threat(now.limb, name, now.t_s, now.pos_m, now.vel_m_s, aim, miss, closing,
+                          distance / closing, now.vel_m_s)  # fmt: skip
+    return best
+
+
+def _closing(now: LimbNow, target: NDArray[np.float64]) -> tuple[float, float]:
+    """The limb's distance to ``target`` (m) and its closing speed on it (m/s)."""
+    distance = float(np.linalg.norm(target - now.pos_m))
+    return distance, float((target - now.pos_m) @ now.vel_m_s) / max(distance, 1e-9)
+
+
+def _aim(
+    now: LimbNow, target: NDArray[np.float64], speed: float
+) -> tuple[NDArray[np.float64], float]:
+    """``(3,)`` the straight path's point nearest ``target``, and how far it passes (m)."""
+    along = float((target - now.pos_m) @ now.vel_m_s) / speed**2  # seconds to that point
+    aim = now.pos_m + along * now.vel_m_s
+    return aim, float(np.linalg.norm(target - aim))
 
 
 def _near_and_fast(now: LimbNow, speed: float, targets_m: NDArray[np.float64]) -> Threat | None:
     if speed < NEAR_SPEED_M_S:
         return None
     for name, target in zip(TARGETS, targets_m, strict=True):
-        to_target = target - now.pos_m
-        distance = float(np.linalg.norm(to_target))
-        closing = float(to_target @ now.vel_m_s) / max(distance, 1e-9)
+        distance, closing = _closing(now, target)
         if distance <= NEAR_M and closing >= NEAR_CLOSING_M_S:
-            along = float(to_target @ now.vel_m_s) / speed**2
-            miss = float(np.linalg.norm(target - (now.pos_m + along * now.vel_m_s)))
+            aim, miss = _aim(now, target, speed)
             if miss <= AIM_RADIUS_M:  # straight, seen early
-                return Threat(now.limb, name, now.t_s, now.pos_m, now.vel_m_s,
-                              now.pos_m + along * now.vel_m_s, miss, closing,
-                              distance / closing, now.vel_m_s)  # fmt: skip
-            heading = speed * to_target / max(distance, 1e-9)
+                return Threat(now.limb, name, now.t_s, now.pos_m, now.vel_m_s, aim, miss,
+                              closing, distance / closing, now.vel_m_s)  # fmt: skip
+            heading = speed * (target - now.pos_m) / max(distance, 1e-9)
             return Threat(now.limb, name, now.t_s, now.pos_m, now.vel_m_s, target.copy(), 0.0,
                           closing, distance / closing, heading, curved=True)  # fmt: skip
     return None
