@@ -117,7 +117,7 @@ def order_path(orders: int = 40) -> dict[str, Any]:
             def job() -> StrikePlan:
                 started.append(time.perf_counter() - ordered[-1])
                 plan = request.run(planner())
-                assert plan is not None
+                assert isinstance(plan, StrikePlan)
                 plans.append(plan)
                 return plan
 

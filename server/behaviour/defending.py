@@ -3,16 +3,20 @@
 ``Defender`` takes each ``strike_incoming`` threat for a fighter and decides, by the
 difficulty level (1-5, ``DIFFICULTY``): whether to defend at all (a seeded draw against
 the level's share, so a session replays the same) and after what reaction time. The
-defence is chosen and fitted by ``defence.choose`` from the library's defence clips on
-the fighter's character, with the strike's path in the fighter's root frame; it starts
-on the first tick at or after detection + reaction (level 5: that very tick). A fighter
-defends from its guard only: while it steps or strikes the threat is let through, with
-that reason in the ``defence_skipped`` event.
+defence is chosen and fitted by ``defence.choose`` from the defence clips on the
+fighter's character, with the strike's path in the fighter's root frame: a database's
+captured defences once they are adapted onto that character (``captured``, handed in by
+``use_captured``), else the library's; it starts on the first tick at or after detection
++ reaction (level 5: that very tick). A fighter defends from its guard only: while it
+steps or strikes the threat is let through, with that reason in the ``defence_skipped``
+event.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,6 +26,10 @@ from sparring.server.defence import choose, hits
 from sparring.server.defence.incoming import Threat
 from sparring.server.motion import kinematics, quat
 from sparring.server.motion.characters import Character
+from sparring.server.motion.motion import Motion
+
+if TYPE_CHECKING:
+    from sparring.server.behaviour.captured import CapturedDefence
 
 HOOK_FROM_M = 0.5  # a hook's last stretch, taken as coming from the side, a little ahead
 
@@ -43,34 +51,44 @@ DIFFICULTY = {
 }
 
 
+def cover_at(
+    clip: str, defence: str, zone: str, fist: str | None, motion: Motion, frame: int,
+    character: Character,
+) -> choose.Cover:  # fmt: skip
+    """``clip`` (``motion`` on ``character``, in its start's root frame) described at its
+    cover ``frame``: a block's forearm middle (``fist``: its fist joint) and the head."""
+    gpos = kinematics.positions(motion)[frame]
+    forearm = None
+    if fist:
+        elbow = gpos[character.skeleton.index(fist.replace("Fist", "ForeArm"))]
+        forearm = 0.5 * (elbow + gpos[character.skeleton.index(fist)])
+    shape = hits.shape_of(character.skeleton.names, character.height_m)
+    head = hits.head_centre(shape, gpos)
+    return choose.Cover(clip, defence, zone, fist, forearm, head, frame * motion.frame_time_s)
+
+
 def covers(library: ClipLibrary, character: Character) -> list[choose.Cover]:
     """Every defence clip of ``library`` described on ``character`` at its cover frame."""
-    shape = hits.shape_of(character.skeleton.names, character.height_m)
     out = []
     for entry in library.defences():
         motion = on_character(anchored(entry.motion), library.actor, character)
-        frame = int(entry.extra["cover_frame"])
-        gpos = kinematics.positions(motion)[frame]
-        fist = entry.extra.get("block_joint")
-        forearm = None
-        if fist:
-            elbow = gpos[character.skeleton.index(fist.replace("Fist", "ForeArm"))]
-            forearm = 0.5 * (elbow + gpos[character.skeleton.index(fist)])
-        out.append(choose.Cover(
-            entry.name, entry.extra["defence"], entry.extra["zone"], fist, forearm,
-            hits.head_centre(shape, gpos), frame * motion.frame_time_s,
-        ))  # fmt: skip
+        x = entry.extra
+        fist = x.get("block_joint")
+        out.append(cover_at(entry.name, x["defence"], x["zone"], fist, motion,
+                            int(x["cover_frame"]), character))  # fmt: skip
     return out
 
 
 @dataclass(frozen=True, eq=False)
 class Planned:
-    """A defence to start at ``start_s`` against the strike seen at ``seen_s``."""
+    """A defence to start at ``start_s`` against the strike seen at ``seen_s``; ``motion``:
+    a captured defence's, on the character (None: the library's clip ``fit.cover.clip``)."""
 
     fit: choose.Fit
     seen_s: float
     start_s: float
     limb: str
+    motion: Motion | None = None
 
 
 class Defender:
@@ -83,7 +101,15 @@ class Defender:
         self.level = DIFFICULTY[level]
         self._rng = np.random.default_rng(seed)
         self._covers: dict[str, list[choose.Cover]] = {}
+        self._captured: dict[str, dict[str, Motion]] = {}  # character -> clip -> motion
         self.planned: dict[int, Planned] = {}
+
+    def use_captured(self, character: str, defences: Sequence[CapturedDefence]) -> None:
+        """Defend ``character`` with these captured defences (none: the library's)."""
+        if not defences:
+            return
+        self._covers[character] = [c for d in defences for c in d.covers]
+        self._captured[character] = {d.name: d.motion for d in defences}
 
     def covers_of(self, character: Character) -> list[choose.Cover]:
         if character.name not in self._covers:
@@ -110,7 +136,8 @@ class Defender:
         if fit is None:
             return "no defence fits the strike's path"
         start = threat.t_s + self.level.reaction_s
-        self.planned[fid] = Planned(fit, threat.t_s, start, threat.limb)
+        motion = self._captured.get(character.name, {}).get(fit.cover.clip)
+        self.planned[fid] = Planned(fit, threat.t_s, start, threat.limb, motion)
         return None
 
     def due(self, fid: int, now_s: float) -> Planned | None:

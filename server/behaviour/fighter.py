@@ -161,7 +161,8 @@ class Fighter:
 
     def _finish(self, now_s: float) -> None:
         p = self.playing
-        if p.kind in ("step", "strike"):  # a strike that travels ends the fighter elsewhere
+        if p.kind in ("step", "strike", "defence"):  # a strike or a duck that travels ends
+            # the fighter elsewhere
             self.root_m = p.end_m()
         self.yaw_rad = locomotion.wrap_rad(p.yaw(now_s) if p.kind == "step" else self.yaw_rad)
         self.playing = self._start("guard", now_s, self.yaw_rad)
@@ -224,9 +225,16 @@ class Fighter:
         self.playing = self._start("guard", now_s, self.yaw_rad)
         self.state = State.GUARD
 
-    def defend(self, fit: choose.Fit, now_s: float) -> None:
-        """Play a defence fitted to a strike (``defence.choose``) from where the fighter is."""
-        self.playing = self._start(fit.cover.clip, now_s, self.yaw_rad, kind="defence")
+    def defend(self, fit: choose.Fit, now_s: float, motion: Motion | None = None) -> None:
+        """Play a defence fitted to a strike (``defence.choose``) from where the fighter is:
+        the library's clip ``fit.cover.clip``, or a captured defence's ``motion`` (on this
+        character, in the root frame it starts from)."""
+        if motion is None:
+            self.playing = self._start(fit.cover.clip, now_s, self.yaw_rad, kind="defence")
+        else:
+            self._fade_from_last(now_s, DEFENCE_FADE_S)
+            origin = self.root_m.copy()
+            self.playing = _Playing("defence", motion, now_s, origin, self.yaw_rad, self.yaw_rad)
         offset = quat.apply(quat.yaw_rotation(self.yaw_rad), fit.offset_m)
         end_s = self.playing.motion.duration_s
         self._cover = Cover(now_s, fit.cover.fist, offset, fit.cover.cover_s, end_s)
@@ -335,12 +343,17 @@ class Fighter:
             )
         else:
             name = "guard" if p.kind == "guard" else self._clip_name_of(p)
+            if name is None:  # a captured defence is on the old body only: back to guard
+                self.playing = _Playing("guard", self.clip_motion("guard"), now_s,
+                                        self.root_m.copy(), self.yaw_rad, self.yaw_rad)  # fmt: skip
+                self.state, self._cover = State.GUARD, None
+                return
             self.playing = _Playing(
                 p.kind, self.clip_motion(name), p.start_s, p.origin_m, p.yaw0_rad, p.yaw1_rad
             )
 
-    def _clip_name_of(self, p: _Playing) -> str:
-        return next(k[0] for k, m in self._cache.items() if m is p.motion)
+    def _clip_name_of(self, p: _Playing) -> str | None:
+        return next((k[0] for k, m in self._cache.items() if m is p.motion), None)
 
     # -- pose --------------------------------------------------------------------
 

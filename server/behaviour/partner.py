@@ -3,7 +3,8 @@
 ``Partner`` is the part of ``World`` that watches the user's hands and feet: it keeps them
 tracked (``limbs``), judges each accepted sample against the fighters as the last tick
 showed them (``spar``: incoming strikes, hits, blocks), makes a fighter that is hit flinch,
-and has the ``defender`` plan and start defences. ``spar`` counts all of it per fighter,
+and has the ``defender`` plan and start defences (with a database's captured defences,
+adapted per character by the planner's worker: ``captured``). ``spar`` counts all of it per fighter,
 with the fighter's own strikes that hit or missed the user (``blow_given``). It appends
 the events it causes to the callable the world gives it and reads the fighters it is
 handed; no clock, no sockets.
@@ -20,6 +21,7 @@ from numpy.typing import NDArray
 from sparring.protocol.messages import Event
 from sparring.server.behaviour.autonomy import Autonomy, opening
 from sparring.server.behaviour.clips import ClipLibrary
+from sparring.server.behaviour.defence_jobs import CapturedSource, Submit
 from sparring.server.behaviour.defending import Defender
 from sparring.server.behaviour.fighter import Fighter, State
 from sparring.server.behaviour.limbs import LimbHistory, TrackedLimbs
@@ -29,17 +31,25 @@ from sparring.server.defence import hits
 from sparring.server.defence.incoming import Threat
 from sparring.server.input.samples import PoseSample
 from sparring.server.motion import quat
+from sparring.server.motion.characters import Character
 
 Busy = Callable[[int], bool]  # whether a fighter has a strike being prepared
 
 
 class Partner:
-    def __init__(self, cfg: Config, library: ClipLibrary, emit: Callable[[Event], None]) -> None:
+    def __init__(
+        self, cfg: Config, library: ClipLibrary, emit: Callable[[Event], None],
+        submit: Submit | None = None,
+    ) -> None:  # fmt: skip
+        """``submit``: where the database's defences are adapted (the strike planner's
+        worker); None, or no database in ``cfg``: the library's defences only."""
         self.limbs = TrackedLimbs(cfg.tracking)
         self.head_history = LimbHistory()  # the user's body motion, taken out of a punch's
         self.spar = SparWatch()
         spar = cfg.spar
         self.defender = Defender(library, spar.difficulty, spar.seed) if spar.defend else None
+        own = cfg.database is not None and self.defender is not None
+        self.captured = CapturedSource(submit) if own and submit is not None else None
         self._shapes: dict[str, hits.BodyShape] = {}
         self.autonomy = Autonomy(spar.difficulty, spar.seed + 1)
         self.autonomous = spar.autonomous
@@ -67,6 +77,17 @@ class Partner:
                 self._consider(fid, fighters[fid], threat, busy(fid))
         return True
 
+    def defences_for(self, character: Character) -> None:
+        """Have the database's defences adapted onto ``character`` (once), off the tick."""
+        if self.captured is not None:
+            self.captured.ask(character)
+
+    def collect_defences(self) -> None:
+        """Hand the defender the characters' captured defences adapted since the last tick."""
+        if self.captured is not None and self.defender is not None:
+            for name, defences in self.captured.ready():
+                self.defender.use_captured(name, defences)
+
     def _consider(self, fid: int, f: Fighter, threat: Threat, busy: bool) -> None:
         if self.defender is None:
             return
@@ -83,7 +104,7 @@ class Partner:
         if fighter.state != State.GUARD or busy:
             self._skip(fid, now_s, "not in guard", {"limb": planned.limb})
             return
-        fighter.defend(planned.fit, now_s)
+        fighter.defend(planned.fit, now_s, planned.motion)
         fit = planned.fit
         started: dict[str, Any] = {
             "clip": fit.cover.clip, "defence": fit.cover.defence, "limb": planned.limb,

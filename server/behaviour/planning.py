@@ -58,7 +58,7 @@ def _exit_with_parent(parent_pid: int) -> None:
     os._exit(0)
 
 
-def _run_in_process(request: PlanRequest) -> StrikePlan | None:
+def _run_in_process(request: PlanRequest) -> object:
     assert _PLANNER is not None, "the planning process has no planner"
     return request.run(_PLANNER)
 

@@ -23,6 +23,7 @@ from sparring.server.adapt import blend, feet, pipeline
 from sparring.server.adapt import body as bd
 from sparring.server.adapt import representation as rp
 from sparring.server.adapt.offline import Clip
+from sparring.server.behaviour import captured
 from sparring.server.config import Config
 from sparring.server.motion import kinematics
 from sparring.server.motion.characters import Character
@@ -81,13 +82,17 @@ class Planner:
         db: Database,
         load_clip: Callable[[str], Clip],
         search: query.SearchConfig | None = None,
+        load_motion: Callable[[str], Motion] | None = None,
     ) -> None:
-        """``load_clip``: a database clip by name (with its annotated support foot)."""
+        """``load_clip``: a database clip by name (with its annotated support foot);
+        ``load_motion``: its capture as read (None: no captured defences are played)."""
         self.db = db
         self._load_clip = load_clip
+        self._load_motion = load_motion
         self.search_config = search or query.SearchConfig()
         self._clips: dict[str, Clip] = {}
         self._bodies: dict[str, bd.Body] = {}
+        self._defences: dict[str, tuple[captured.CapturedDefence, ...]] = {}
         self._lock = threading.Lock()
 
     def clip(self, name: str) -> Clip:
@@ -96,6 +101,18 @@ class Planner:
             if name not in self._clips:
                 self._clips[name] = self._load_clip(name)
             return self._clips[name]
+
+    def defences(self, character: Character) -> tuple[captured.CapturedDefence, ...]:
+        """The database's defence clips adapted onto ``character`` (``captured``), once per
+        character; none without ``load_motion`` or defence clips."""
+        with self._lock:
+            done = self._defences.get(character.name)
+        if done is None:
+            load = self._load_motion
+            done = () if load is None else captured.defences_on(self.db, load, character)
+            with self._lock:
+                self._defences[character.name] = done
+        return done
 
     def _body(self, character: Character) -> bd.Body:
         with self._lock:
@@ -224,7 +241,8 @@ class PlanRequest:
     """One job for a planner, picklable so it can cross to a planning process.
 
     kind: ``"plan"`` (order, target_root_m, pose_root, character), ``"replan"`` (plan,
-    character) or ``"warm_up"`` (character, pose_root).
+    character), ``"warm_up"`` (character, pose_root) or ``"defences"`` (character: its
+    result is ``Planner.defences``).
     """
 
     kind: str
@@ -234,8 +252,10 @@ class PlanRequest:
     pose_root: Pose | None = None
     plan: StrikePlan | None = None
 
-    def run(self, planner: Planner) -> StrikePlan | None:
+    def run(self, planner: Planner) -> StrikePlan | tuple[captured.CapturedDefence, ...] | None:
         """Carry the job out on ``planner`` (in whichever thread or process holds it)."""
+        if self.kind == "defences":
+            return planner.defences(self.character)
         if self.kind == "plan":
             assert self.target_root_m is not None and self.pose_root is not None
             return planner.plan(self.order, self.target_root_m, self.pose_root, self.character)
@@ -273,4 +293,4 @@ def make_planner(cfg: Config) -> Planner:
     def load(name: str) -> Clip:
         return offline.supported_clip(loaded.motions[name], loaded.support_joints[name])
 
-    return Planner(loaded.db, load, search)
+    return Planner(loaded.db, load, search, loaded.motions.__getitem__)

@@ -91,7 +91,9 @@ class World:
         self._replans: dict[int, Future[StrikePlan]] = {}
         self._striking: dict[int, tuple[int, NDArray[np.float64]]] = {}
         self._events: list[Event] = []
-        self.partner = Partner(cfg, library, lambda e: self._events.append(e))
+        self.partner = Partner(cfg, library, lambda e: self._events.append(e), submit)
+        for fighter in self.fighters.values():
+            self.partner.defences_for(fighter.character)
         self._skeleton_changed: list[int] = []
         self._errors: list[tuple[str, Exception]] = []
         self.plans_failed = 0  # accepted orders refused because planning failed
@@ -212,6 +214,7 @@ class World:
             )
         fighter = self.fighters[fid]
         fighter.set_character(self.characters[name], now_s)
+        self.partner.defences_for(fighter.character)
         plan = fighter.playing.plan
         if plan is not None and fid not in self._pending:
             # Mid-strike: the same strike, re-adapted to the new body (the switch cross-fades).
@@ -238,6 +241,7 @@ class World:
         try:
             head = self.tracker.state(now_s)
             self._tracking_events(now_s, head.tracking == "lost")
+            self.partner.collect_defences()
             for fid, fighter in self.fighters.items():
                 try:
                     self._tick_fighter(fid, fighter, head, now_s)

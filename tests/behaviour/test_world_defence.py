@@ -114,6 +114,11 @@ def _throw(player: _Player, t0: float, limb: str, zone: int, lateral_m: float) -
 @functools.cache
 def session(name: str, difficulty: int) -> Session:
     world = make_world(fighters=[{"id": 0, "character": name}], spar={"difficulty": difficulty})
+    return punched(world)
+
+
+def punched(world: World) -> Session:
+    """The twelve ``PUNCHES`` thrown at fighter 0 of ``world``, from its settling on."""
     settle(world, still(tuple(HEAD)))
     player = _Player(world, 6.0)
     for limb in ("hand_right", "hand_left"):  # both hands seen, down by the hips
@@ -190,7 +195,11 @@ def test_the_counts_are_the_events(difficulty: int) -> None:
 def test_defending_is_a_body(name: str) -> None:
     """Blocks, slips, ducks and flinches, read back as a body: feet still, nothing too fast,
     no joint under the floor, elbows and knees keep their bend."""
-    q = figures.measure_motion(session(name, 5).played)
+    assert_a_body(figures.measure_motion(session(name, 5).played))
+
+
+def assert_a_body(q: figures.Quality) -> None:
+    """The body checks every motion the fighter plays must pass."""
     assert q.worst_skating_m <= 0.01, q.skating_m
     assert q.lowest_joint_m >= -0.01, (q.lowest_joint, q.lowest_frame)
     assert q.pelvis_ratio >= 0.7
