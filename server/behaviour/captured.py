@@ -30,7 +30,7 @@ from sparring.server.adapt import decode as dc
 from sparring.server.adapt import representation as rp
 from sparring.server.behaviour.defending import cover_at
 from sparring.server.defence import choose, warp
-from sparring.server.motion import kinematics, mirror, quat
+from sparring.server.motion import kinematics, mirror, quat, sampling
 from sparring.server.motion.characters import Character
 from sparring.server.motion.motion import Motion
 from sparring.server.search import features, store
@@ -52,7 +52,11 @@ class CapturedDefence:
     floor under the pelvis at the origin, facing +Z), ``OUT_DT_S`` apart. covers: its
     ``choose.Cover`` per blocking arm (one for evasions). approach_s, warped_s: the
     captured and the played time from the first frame to the cover frame. peak_m_s: the
-    fastest joint of the played motion (central differences at 60 Hz).
+    fastest joint of the played motion (central differences at 60 Hz). planted: ``(N, 2)``
+    per frame of ``motion``, whether its left and right foot stand (the capture's contacts
+    through the warp; both throughout for blocks and slips, which keep the fighter in
+    place): the fighter holds them there (``adapt.footing``) rather than detect them on
+    the warped motion, whose fast approach reads as feet in the air.
     """
 
     name: str
@@ -61,10 +65,13 @@ class CapturedDefence:
     approach_s: float
     warped_s: float
     peak_m_s: float
+    planted: NDArray[np.bool_]
 
     def __post_init__(self) -> None:
         if not self.covers or any(c.clip != self.name for c in self.covers):
             raise ValueError(f"{self.name}: its covers must name it")
+        if self.planted.shape != (self.motion.n_frames, 2):
+            raise ValueError(f"{self.name}: planted {self.planted.shape}, {self.motion.n_frames}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,6 +182,25 @@ def from_guard(motion: Motion, guard: GuardStart, blend_s: float) -> Motion:
     return Motion.from_root(motion.skeleton, root, lrot, motion.frame_time_s)
 
 
+def in_place(motion: Motion, frame: int) -> Motion:
+    """``motion`` with its root back over its first frame's by the end: the horizontal
+    offset it has at ``frame`` fades out (smoothstep) to the end, and stays out.
+
+    Blocks and slips fade it from their cover frame, over the hold and the return (a
+    block's weight shift, kept, left the fighter 3-4 cm off per defence, so later blocks
+    needed larger fits). Ducks from their first frame: the performer's 0.55-0.7 m step
+    aside, squeezed into the warped approach, moved the root at 5-7 m/s (4 allowed), so
+    the fighter ducks where it stands, both feet on the guard's spots.
+    """
+    root = motion.root_pos_m.copy()
+    k = np.arange(motion.n_frames) - frame
+    gone = sampling.smoothstep(np.clip(k / max(motion.n_frames - 1 - frame, 1), 0.0, 1.0))
+    if frame == 0:
+        gone = np.ones(motion.n_frames)
+    root -= gone[:, None] * (root - root[:1]) * np.array([1.0, 0.0, 1.0])
+    return Motion.from_root(motion.skeleton, root, motion.lrot, motion.frame_time_s)
+
+
 def timed(on_body: Motion, cover: int, guard: GuardStart) -> tuple[Motion, warp.Warp]:
     """``on_body`` (captured speed) as played: from the guard, its approach warped so the
     fastest joint of the played approach peaks at ``warp.PEAK_M_S`` (the lead arc's bound
@@ -201,12 +227,20 @@ def defence_on(
     assert info.cover_frame is not None and info.defence and info.zone
     on_body = adapted(facing_forward(offline.clip_of(motion), facing), character, guard.feet_m)
     played, timing = timed(on_body, info.cover_frame, guard)
+    played = in_place(played, 0 if info.defence == "duck" else timing.cover)
+    planted = np.ones((played.n_frames, 2), dtype=bool)  # where the guard has them
     covers = tuple(
         cover_at(info.name, info.defence, info.zone, fist, played, timing.cover, character)
         for fist in fists(info)
     )
     return CapturedDefence(
-        info.name, played, covers, timing.approach_s, timing.warped_s, peak_speed_m_s(played)
+        info.name,
+        played,
+        covers,
+        timing.approach_s,
+        timing.warped_s,
+        peak_speed_m_s(played),
+        planted,
     )
 
 

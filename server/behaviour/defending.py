@@ -81,14 +81,14 @@ def covers(library: ClipLibrary, character: Character) -> list[choose.Cover]:
 
 @dataclass(frozen=True, eq=False)
 class Planned:
-    """A defence to start at ``start_s`` against the strike seen at ``seen_s``; ``motion``:
-    a captured defence's, on the character (None: the library's clip ``fit.cover.clip``)."""
+    """A defence to start at ``start_s`` against the strike seen at ``seen_s``; ``captured``:
+    the captured defence on the character (None: the library's clip ``fit.cover.clip``)."""
 
     fit: choose.Fit
     seen_s: float
     start_s: float
     limb: str
-    motion: Motion | None = None
+    captured: CapturedDefence | None = None
 
 
 class Defender:
@@ -101,7 +101,7 @@ class Defender:
         self.level = DIFFICULTY[level]
         self._rng = np.random.default_rng(seed)
         self._covers: dict[str, list[choose.Cover]] = {}
-        self._captured: dict[str, dict[str, Motion]] = {}  # character -> clip -> motion
+        self._captured: dict[str, dict[str, CapturedDefence]] = {}  # character -> clip -> it
         self.planned: dict[int, Planned] = {}
 
     def use_captured(self, character: str, defences: Sequence[CapturedDefence]) -> None:
@@ -109,7 +109,7 @@ class Defender:
         if not defences:
             return
         self._covers[character] = [c for d in defences for c in d.covers]
-        self._captured[character] = {d.name: d.motion for d in defences}
+        self._captured[character] = {d.name: d for d in defences}
 
     def covers_of(self, character: Character) -> list[choose.Cover]:
         if character.name not in self._covers:
@@ -136,8 +136,8 @@ class Defender:
         if fit is None:
             return "no defence fits the strike's path"
         start = threat.t_s + self.level.reaction_s
-        motion = self._captured.get(character.name, {}).get(fit.cover.clip)
-        self.planned[fid] = Planned(fit, threat.t_s, start, threat.limb, motion)
+        captured = self._captured.get(character.name, {}).get(fit.cover.clip)
+        self.planned[fid] = Planned(fit, threat.t_s, start, threat.limb, captured)
         return None
 
     def due(self, fid: int, now_s: float) -> Planned | None:

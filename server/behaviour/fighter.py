@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,6 +26,9 @@ from sparring.server.defence import choose, react
 from sparring.server.motion import kinematics, quat, sampling
 from sparring.server.motion.characters import Character
 from sparring.server.motion.motion import Motion
+
+if TYPE_CHECKING:
+    from sparring.server.behaviour.captured import CapturedDefence
 
 FADE_S = 0.2  # cross-fade between clips
 #: In the guard the fighter turns in place towards the user, at most this fast; its planted
@@ -96,7 +100,8 @@ class Fighter:
         self.root_m, self.yaw_rad = locomotion.start_pose(head_m)
         self.state = State.GUARD
         self._cache: dict[tuple[str, str], Motion] = {}
-        self._fade: tuple[sampling.Pose, float, float] | None = None
+        #: (pose faded from, start s, length s, the clip pose it is an offset from or None)
+        self._fade: tuple[sampling.Pose, float, float, sampling.Pose | None] | None = None
         self._last_pose: sampling.Pose | None = None
         self._shown: tuple[float, sampling.Pose] | None = None  # the pose of the last now_s
         self.footing = footing.Footing()
@@ -123,10 +128,14 @@ class Fighter:
             self._fade_from_last(now_s, DEFENCE_FADE_S if kind == "defence" else FADE_S)
         return _Playing(kind, self.clip_motion(name), now_s, self.root_m.copy(), self.yaw_rad, yaw1)
 
-    def _fade_from_last(self, now_s: float, duration_s: float) -> None:
+    def _fade_from_last(
+        self, now_s: float, duration_s: float, base: sampling.Pose | None = None
+    ) -> None:
+        """Cross-fade from the last pose shown; with ``base`` (the new clip's first pose),
+        fade out the offset between the two instead, so the clip keeps its own timing."""
         self._shown = None
         if self._last_pose is not None:
-            self._fade = (self._last_pose, now_s, duration_s)
+            self._fade = (self._last_pose, now_s, duration_s, base)
 
     # -- behaviour ---------------------------------------------------------------
 
@@ -161,8 +170,7 @@ class Fighter:
 
     def _finish(self, now_s: float) -> None:
         p = self.playing
-        if p.kind in ("step", "strike", "defence"):  # a strike or a duck that travels ends
-            # the fighter elsewhere
+        if p.kind in ("step", "strike"):  # a strike that travels ends the fighter elsewhere
             self.root_m = p.end_m()
         self.yaw_rad = locomotion.wrap_rad(p.yaw(now_s) if p.kind == "step" else self.yaw_rad)
         self.playing = self._start("guard", now_s, self.yaw_rad)
@@ -225,16 +233,23 @@ class Fighter:
         self.playing = self._start("guard", now_s, self.yaw_rad)
         self.state = State.GUARD
 
-    def defend(self, fit: choose.Fit, now_s: float, motion: Motion | None = None) -> None:
+    def defend(
+        self, fit: choose.Fit, now_s: float, captured: CapturedDefence | None = None
+    ) -> None:
         """Play a defence fitted to a strike (``defence.choose``) from where the fighter is:
-        the library's clip ``fit.cover.clip``, or a captured defence's ``motion`` (on this
-        character, in the root frame it starts from)."""
-        if motion is None:
+        the library's clip ``fit.cover.clip``, or a ``captured`` defence (on this character,
+        in the root frame it starts from, with its own planted feet). A captured defence
+        starts from the guard's pose already and its approach is timed to the speed limit:
+        only the small offset from the guard shown is faded out (a cross-fade would hold
+        it back, then hurry it on)."""
+        if captured is None:
             self.playing = self._start(fit.cover.clip, now_s, self.yaw_rad, kind="defence")
         else:
-            self._fade_from_last(now_s, DEFENCE_FADE_S)
-            origin = self.root_m.copy()
-            self.playing = _Playing("defence", motion, now_s, origin, self.yaw_rad, self.yaw_rad)
+            m = captured.motion
+            self.playing = _Playing("defence", m, now_s, self.root_m.copy(), self.yaw_rad,
+                                    self.yaw_rad)  # fmt: skip
+            self._contacts[id(m)] = (m, captured.planted)
+            self._fade_from_last(now_s, DEFENCE_FADE_S, self._unfaded_pose(now_s))
         offset = quat.apply(quat.yaw_rotation(self.yaw_rad), fit.offset_m)
         end_s = self.playing.motion.duration_s
         self._cover = Cover(now_s, fit.cover.fist, offset, fit.cover.cover_s, end_s)
@@ -402,6 +417,17 @@ class Fighter:
 
     def _clip_pose(self, now_s: float) -> sampling.Pose:
         """The playing clip's pose now, cross-faded from the last one shown."""
+        pose = self._unfaded_pose(now_s)
+        if self._fade is not None:
+            start, t0, dur, base = self._fade
+            w = float(sampling.smoothstep((now_s - t0) / dur))
+            pose = sampling.blend(start, pose, w) if base is None else _offset(pose, start, base, w)
+            if w >= 1.0:
+                self._fade = None
+        return pose
+
+    def _unfaded_pose(self, now_s: float) -> sampling.Pose:
+        """The playing clip's own pose now, in the world."""
         p = self.playing
         root, lrot = sampling.at_time(p.motion, p.t(now_s), loop=p.kind == "guard")
         r = quat.yaw_rotation(p.yaw(now_s))
@@ -411,11 +437,16 @@ class Fighter:
             r if p.kind != "step" else quat.yaw_rotation(p.yaw0_rad), root * [1, 0, 1]
         )
         world[1] = root[1]
-        pose: sampling.Pose = (world, lrot)
-        if self._fade is not None:
-            start, t0, dur = self._fade
-            w = float(sampling.smoothstep((now_s - t0) / dur))
-            pose = sampling.blend(start, pose, w)
-            if w >= 1.0:
-                self._fade = None
-        return pose
+        return world, lrot
+
+
+def _offset(
+    pose: sampling.Pose, start: sampling.Pose, base: sampling.Pose, w: float
+) -> sampling.Pose:
+    """``pose`` plus the offset of ``start`` from ``base``, that offset faded by ``w`` (0: all
+    of it, 1: none): root added, rotations pre-multiplied per joint."""
+    delta = quat.mul(start[1], quat.inv(base[1]))
+    lrot = quat.mul(
+        quat.slerp(delta, quat.identity(delta.shape[:-1]), np.full(delta.shape[:-1], w)), pose[1]
+    )
+    return pose[0] + (1.0 - w) * (start[0] - base[0]), quat.normalize(lrot)

@@ -104,7 +104,7 @@ class Partner:
         if fighter.state != State.GUARD or busy:
             self._skip(fid, now_s, "not in guard", {"limb": planned.limb})
             return
-        fighter.defend(planned.fit, now_s, planned.motion)
+        fighter.defend(planned.fit, now_s, planned.captured)
         fit = planned.fit
         started: dict[str, Any] = {
             "clip": fit.cover.clip, "defence": fit.cover.defence, "limb": planned.limb,
