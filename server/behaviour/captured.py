@@ -31,6 +31,7 @@ from sparring.server.adapt import representation as rp
 from sparring.server.behaviour.defending import cover_at
 from sparring.server.defence import choose, warp
 from sparring.server.motion import kinematics, mirror, quat, sampling
+from sparring.server.motion import legs as lg
 from sparring.server.motion.characters import Character
 from sparring.server.motion.motion import Motion
 from sparring.server.search import features, store
@@ -42,6 +43,7 @@ FISTS = {"left": "LeftFist", "right": "RightFist"}
 #: How far a fighter's pelvis turns from its facing, towards the rear (accad-male2: the
 #: straight strikes' facing is 30-78 degrees off the pelvis heading at their start).
 BLADE_RAD = np.radians(50.0)
+REACH = 0.97  # of a leg's length: a hip stays this near its planted ankle (a knee kept bent)
 
 
 @dataclass(frozen=True, eq=False)
@@ -201,6 +203,23 @@ def in_place(motion: Motion, frame: int) -> Motion:
     return Motion.from_root(motion.skeleton, root, motion.lrot, motion.frame_time_s)
 
 
+def within_reach(motion: Motion, guard: GuardStart) -> Motion:
+    """``motion`` with its root lowered where a hip is farther than ``REACH`` of the leg's
+    length from the guard's ankle on that side (the fighter holds both feet on the guard's
+    spots: a slip's pelvis swinging off them pulled the rear ball along, 1-2 cm a slip)."""
+    skel = motion.skeleton
+    legs = lg.leg_joints(skel)
+    reach = REACH * (np.linalg.norm(skel.offsets_m[legs[:, 1]], axis=-1)
+                     + np.linalg.norm(skel.offsets_m[legs[:, 2]], axis=-1))  # fmt: skip
+    ankle = lg.forward(skel, guard.root_m[0], guard.lrot[0])[1][legs[:, 2]]  # (2, 3)
+    hip = kinematics.positions(motion)[:, legs[:, 0]]  # (F, 2, 3)
+    d = hip - ankle
+    level = np.sqrt(np.maximum(reach**2 - d[..., 0] ** 2 - d[..., 2] ** 2, 0.0))
+    drop = np.maximum(d[..., 1] - level, 0.0).max(axis=1)
+    root = motion.root_pos_m - drop[:, None] * np.array([0.0, 1.0, 0.0])
+    return Motion.from_root(skel, root, motion.lrot, motion.frame_time_s)
+
+
 def timed(on_body: Motion, cover: int, guard: GuardStart) -> tuple[Motion, warp.Warp]:
     """``on_body`` (captured speed) as played: from the guard, its approach warped so the
     fastest joint of the played approach peaks at ``warp.PEAK_M_S`` (the lead arc's bound
@@ -228,6 +247,7 @@ def defence_on(
     on_body = adapted(facing_forward(offline.clip_of(motion), facing), character, guard.feet_m)
     played, timing = timed(on_body, info.cover_frame, guard)
     played = in_place(played, 0 if info.defence == "duck" else timing.cover)
+    played = within_reach(played, guard)
     planted = np.ones((played.n_frames, 2), dtype=bool)  # where the guard has them
     covers = tuple(
         cover_at(info.name, info.defence, info.zone, fist, played, timing.cover, character)

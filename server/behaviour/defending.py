@@ -64,7 +64,10 @@ def cover_at(
         forearm = 0.5 * (elbow + gpos[character.skeleton.index(fist)])
     shape = hits.shape_of(character.skeleton.names, character.height_m)
     head = hits.head_centre(shape, gpos)
-    return choose.Cover(clip, defence, zone, fist, forearm, head, frame * motion.frame_time_s)
+    trunk = [k for k, z in enumerate(shape.zones) if z == "trunk"]
+    ends = np.stack((gpos[shape.a[trunk]], gpos[shape.b[trunk]]), axis=1)
+    return choose.Cover(clip, defence, zone, fist, forearm, head, frame * motion.frame_time_s,
+                        ends, shape.radius_m[trunk])  # fmt: skip
 
 
 def covers(library: ClipLibrary, character: Character) -> list[choose.Cover]:

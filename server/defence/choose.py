@@ -12,8 +12,8 @@ facing). Against a strike's straight path (in that frame):
   forearm on the face stops nothing); it qualifies if that offset is at most
   ``MAX_FIT_M``;
 - an evasion (a slip or the duck, head strikes only) is not fitted; it qualifies if the
-  path then misses the head by ``CLEAR_M`` or more (beyond the head's and the fist's
-  radii).
+  path then misses the head and the trunk by ``CLEAR_M`` or more (beyond their radii and
+  the fist's: a slip that takes the head off a punch's line can leave the shoulder on it).
 
 A candidate costs its cover time (a strike is fast: the sooner in place the better) plus
 its fit at ``FIT_COST_S_M`` (a small fit keeps the clip's own arm), evasions
@@ -28,12 +28,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from sparring.server.defence import hits
+
 MAX_FIT_M = 0.2  # 15 cm left the kid, punched at from above, with no block that fits
 INTERCEPT_M = 0.16  # from the target's centre: the head's radius and a forearm's
 CLEAR_M = 0.05
 FIT_COST_S_M = 0.2
 EVADE_COST_S = 0.02
 ZONE_OF_TARGET = {"head": "head", "trunk": "trunk"}
+TRUNK_SAMPLES = 9  # points along each trunk capsule (12 cm apart at most on a 2 m giant)
 
 
 @dataclass(frozen=True, eq=False)
@@ -42,6 +45,8 @@ class Cover:
 
     forearm_m: ``(3,)`` the blocking forearm's middle (blocks), else None.
     head_m: ``(3,)`` the head's centre. cover_s: from the clip's start to the cover frame.
+    trunk_m: ``(C, 2, 3)`` the trunk's capsules (ends) and trunk_radius_m ``(C,)`` their
+    radii, metres (None: only the head is checked).
     """
 
     clip: str
@@ -51,6 +56,8 @@ class Cover:
     forearm_m: NDArray[np.float64] | None
     head_m: NDArray[np.float64]
     cover_s: float
+    trunk_m: NDArray[np.float64] | None = None
+    trunk_radius_m: NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,6 +91,20 @@ def meeting_point(
     return p0 + float(np.clip(u, 0.0, max(length - INTERCEPT_M, 0.0))) * way / length
 
 
+def trunk_clear_m(c: Cover, p0: NDArray[np.float64], v: NDArray[np.float64]) -> float:
+    """How far the line through ``p0`` along ``v`` passes outside ``c``'s trunk capsules
+    and a fist's radius (inf without them): the capsules sampled at ``TRUNK_SAMPLES``."""
+    if c.trunk_m is None or c.trunk_radius_m is None:
+        return float("inf")
+    u = np.linspace(0.0, 1.0, TRUNK_SAMPLES)[None, :, None]
+    pts = c.trunk_m[:, :1] + u * (c.trunk_m[:, 1:] - c.trunk_m[:, :1])  # (C, S, 3)
+    vv = max(float(v @ v), 1e-12)
+    off = pts - p0
+    perp = off - (off @ v)[..., None] / vv * v
+    gaps = np.linalg.norm(perp, axis=-1).min(axis=1) - c.trunk_radius_m - hits.LIMB_RADIUS_M
+    return float(gaps.min())
+
+
 def _fit(
     c: Cover, p0: NDArray[np.float64], v: NDArray[np.float64], gap_m: float,
     aim_m: NDArray[np.float64],
@@ -94,7 +115,8 @@ def _fit(
         size = float(np.linalg.norm(offset))
         cost = c.cover_s + FIT_COST_S_M * size
         return Fit(c, offset, cost, 0.0) if size <= MAX_FIT_M else None
-    clear = float(np.linalg.norm(nearest_on_path(p0, v, c.head_m) - c.head_m)) - gap_m
+    clear = min(float(np.linalg.norm(nearest_on_path(p0, v, c.head_m) - c.head_m)) - gap_m,
+                trunk_clear_m(c, p0, v))  # fmt: skip
     cost = c.cover_s + EVADE_COST_S
     return Fit(c, np.zeros(3), cost, clear) if clear >= CLEAR_M else None
 
