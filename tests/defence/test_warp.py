@@ -37,3 +37,11 @@ def test_the_hold_then_the_return_at_its_own_speed_to_where_it_settles() -> None
     assert np.allclose(np.diff(after[: held + 1]), warp.HOLD_RATE / 4)  # 1/4 frame a tick
     assert 36 <= after[-1] <= 39  # settled: the return ends at frame 39, its last steps slow
     assert np.all(np.diff(w.source_frame) >= 0)
+
+
+def test_the_approach_starts_where_the_key_joints_close_on_their_cover() -> None:
+    """A wind-up (the gap growing) and the first 30 % of the way are left to the fade."""
+    gap = np.array([0.4, 0.4, 0.45, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0])
+    k = warp.closing_from(gap, 8, 0)
+    assert k == 5  # closing from frame 3 (0.5 m); 0.3 m <= 0.7 * 0.5 m left at frame 5
+    assert warp.closing_from(gap, 8, 6) == 7  # the run cut at the given start: 0.1 <= 0.14
