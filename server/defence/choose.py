@@ -34,7 +34,10 @@ MAX_FIT_M = 0.2  # 15 cm left the kid, punched at from above, with no block that
 INTERCEPT_M = 0.16  # from the target's centre: the head's radius and a forearm's
 CLEAR_M = 0.05
 FIT_COST_S_M = 0.2
-EVADE_COST_S = 0.02
+#: A captured duck clear at its cover (0.067 s) let a fist by within 5 cm on its way
+#: down; at 0.02 it beat the high blocks that fit. The built-in evasions (0.133 s) lose to
+#: any block that fits at either value.
+EVADE_COST_S = 0.04
 ZONE_OF_TARGET = {"head": "head", "trunk": "trunk"}
 TRUNK_SAMPLES = 9  # points along each trunk capsule (12 cm apart at most on a 2 m giant)
 

@@ -20,12 +20,11 @@ at ``PEAK_M_S``; never slower than captured. After the cover the body holds (``a
 ``HOLD_RATE`` of the captured speed for ``HOLD_S``), then plays at its own speed and
 ends where it has settled (``settled_after``), at most ``TAIL_S`` of capture after it.
 
-Measured on accad-male2(-more), on the master (1.75 m), from the guard: approaches of
-0.60-1.17 s captured (0.23-0.57 s of motion) play in 0.05-0.33 s, peak 11.6-14.8 m/s per
-clip: one-arm high blocks 0.10-0.12 s, middle blocks 0.09-0.10 s, the two-arm high block
-0.075 s, the slip 0.05 s, ducks 0.07-0.08 s; the low blocks, whose arm swings round
-first (lead arcs 1.3-1.8 m), 0.24-0.33 s. The kid's covers come sooner (0.03-0.25 s),
-the giant's later (0.07-0.39 s).
+Measured on accad-male2(-more), from the guard, with the start at ``closing_from`` and
+the played bounds of ``behaviour.captured_timing`` (joints 13.5 m/s, pelvis 3.5 m/s, at
+120 Hz): covers come 0.083-0.35 s after the start on the master (the middle block
+0.092 s), 0.058-0.275 s on the kid, 0.092-0.41 s on the giant (the middle block
+0.117 s); the low blocks, whose arm swings round first, are the slowest.
 
 Pure: positions in, fractional source frames out.
 """
@@ -51,6 +50,12 @@ TAIL_S = 0.8  # at most this long (captured) after the cover: a held block, its 
 #: then at their own speed.
 HOLD_S = 0.45
 HOLD_RATE = 0.35
+#: The approach played from the capture starts where its key joints have this share of
+#: their way to the cover left; the way before (a wind-up, the arm gathering) is the fade
+#: from the guard's pose, inertialised, which goes the short way: on accad-male2 a middle
+#: block's forearm goes 0.6 m round to a cover 0.3 m from the guard's.
+CLOSING_SHARE = 0.7
+CLOSING_TOL_M = 0.01  # capture jitter: a gap growing back by less still closes
 MIN_JERK_PEAK = 1.875  # peak over mean rate of a minimum-jerk move
 
 
@@ -143,18 +148,34 @@ def first_guess_s(steps: Array, start: int, cover: int) -> float:
     return MIN_JERK_PEAK * float(steps[start:cover].sum()) / PEAK_M_S
 
 
+def closing_from(gap_m: Array, cover: int, start: int) -> int:
+    """Where the warped approach starts: in the last run before ``cover`` (not before
+    ``start``) over which ``gap_m`` ``(F,)`` (the key joints' distance from their cover
+    places) only shrinks (by ``CLOSING_TOL_M`` at most going back up), the first frame
+    with at most ``CLOSING_SHARE`` of the run's first gap left."""
+    k = cover
+    while k > start and gap_m[k - 1] >= gap_m[k : cover + 1].max() - CLOSING_TOL_M:
+        k -= 1
+    first = gap_m[k]
+    while k < cover - 1 and gap_m[k] > CLOSING_SHARE * first:
+        k += 1
+    return k
+
+
 def warp(
-    steps: Array, cover: int, approach_s: float, dt_s: float, out_dt_s: float
+    steps: Array, cover: int, approach_s: float, dt_s: float, out_dt_s: float,
+    start: int | None = None,
 ) -> Warp:  # fmt: skip
     """The played frames of a defence (``steps``: its ``lead_steps`` at ``dt_s``, cover
-    frame ``cover``): the approach from ``still_before`` warped to last ``approach_s`` (at
-    most as long as captured), then the hold and return (``after``) up to
-    ``settled_after``."""
+    frame ``cover``): the approach from ``start`` (default ``still_before``) warped to
+    last ``approach_s`` (at most as long as captured), then the hold and return
+    (``after``) up to ``settled_after``."""
     if not 0 < cover <= steps.shape[0]:
         raise ValueError(f"cover frame {cover} outside 1..{steps.shape[0]}")
-    start = still_before(steps, cover)
+    moving = still_before(steps, cover)
+    start = moving if start is None else start
     end = settled_after(steps, cover, dt_s)
-    t_s = min(max(approach_s, out_dt_s), (cover - start) * dt_s)
+    t_s = min(max(approach_s, out_dt_s), (cover - moving) * dt_s)
     head = approach(steps, start, cover, t_s, out_dt_s)
     frames = np.concatenate((head, after(cover, end, dt_s, out_dt_s)))
     cover_out = len(head) - 1
