@@ -83,6 +83,10 @@ class SparConfig:
     difficulty: int = 3  # 1-5: reaction time and share of strikes defended
     seed: int = 0  # the draws of which strikes are defended (a session replays the same)
     autonomous: bool = False  # the fighter also picks when and how to strike on its own
+    # With a database: defend with its own captured defences (adapted per character) rather
+    # than the built-in ones. Off by default: they defend fewer punches yet (0.5-1.0 of the
+    # test's, the built-in 0.92-1.0; tests/behaviour/test_world_captured_defence.py).
+    captured_defences: bool = False
 
     def __post_init__(self) -> None:
         if not 1 <= self.difficulty <= 5:
