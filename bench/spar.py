@@ -50,11 +50,17 @@ class Settings:
     range_m: float = 0.6
 
 
-def _clock_offset_s(port: int) -> float:
-    """This process's monotonic clock minus the server's clock (same machine)."""
-    t0 = time.monotonic()
-    server_s = float(httpx.get(f"http://127.0.0.1:{port}/api/state").json()["server_time_s"])
-    return 0.5 * (t0 + time.monotonic()) - server_s
+def _clock_offset_s(port: int, tries: int = 7) -> float:
+    """This process's monotonic clock minus the server's clock (same machine): of a few
+    round trips, the quickest's midpoint (a busy server answering one late put the
+    detection times off by tens of ms, some before the punch's onset)."""
+    best = (np.inf, 0.0)
+    for _ in range(tries):
+        t0 = time.monotonic()
+        server_s = float(httpx.get(f"http://127.0.0.1:{port}/api/state").json()["server_time_s"])
+        t1 = time.monotonic()
+        best = min(best, (t1 - t0, 0.5 * (t0 + t1) - server_s))
+    return best[1]
 
 
 def _attacker(live: Remote, s: Settings, truth: Path) -> subprocess.Popen[bytes]:
@@ -116,6 +122,7 @@ def analyse(
 ) -> dict[str, Any]:
     """The figures of a run: ``punches`` (truth lines), stream ``events``, ``ticks`` (s)."""
     detect, at_tick, react, outcome = [], [], [], {"blocked": 0, "hit": 0, "clear": 0}
+    reaching_seen = 0
     for p in punches:
         mine = _of(p, events, offset_s)
         kinds = {e["kind"]: e for e in mine}
@@ -128,6 +135,7 @@ def analyse(
             if "defence_started" in kinds:
                 react.append(kinds["defence_started"]["t_s"] - seen)
         if p["reaches"]:
+            reaching_seen += "strike_incoming" in kinds
             got = (
                 "blocked"
                 if "strike_blocked" in kinds
@@ -139,6 +147,7 @@ def analyse(
     reaching = max(sum(outcome.values()), 1)
     return {
         "punches": len(punches), "detected": len(detect), "reaching": sum(outcome.values()),
+        "reaching_detected": reaching_seen,
         "detection": stats.summary(np.array(detect or [np.nan]), "ms"),
         "detection_at_next_tick": stats.summary(np.array(at_tick or [np.nan]), "ms"),
         "ratio_to_tick_baseline": stats.ratio_to_baseline(np.array(detect), np.array(at_tick))

@@ -139,7 +139,8 @@ class Defender:
         covers = self.covers_of(character)
         if blocks_only:
             covers = [c for c in covers if c.defence == "block"]
-        fit = choose.choose(covers, threat.target, pos, vel, gap, aim)
+        short = choose.intercept_m(threat.target, character.height_m)
+        fit = choose.choose(covers, threat.target, pos, vel, gap, aim, short)
         if fit is None:
             return (
                 "no block fits the strike's path while stepping"

@@ -8,9 +8,9 @@ facing). Against a strike's straight path (in that frame):
 
 - a block of the zone the strike aims at (head: a high or side block, trunk: a low one)
   is fitted by moving its fist by the offset that puts the forearm's middle on the path:
-  on its point nearest the forearm, but no nearer the target than ``INTERCEPT_M`` (a
-  forearm on the face stops nothing); it qualifies if that offset is at most
-  ``MAX_FIT_M``;
+  on its point nearest the forearm, but no nearer the target than ``intercept_m`` (the
+  target's radius and the forearm's: a forearm on the face stops nothing); it qualifies
+  if that offset is at most ``MAX_FIT_M``;
 - an evasion (a slip or the duck, head strikes only) is not fitted; it qualifies if the
   path then misses the head and the trunk by ``CLEAR_M`` or more (beyond their radii and
   the fist's: a slip that takes the head off a punch's line can leave the shoulder on it).
@@ -83,15 +83,26 @@ def nearest_on_path(
     return p0 + float((point - p0) @ v) / vv * v
 
 
+def intercept_m(target: str, height_m: float) -> float:
+    """How far from ``target``'s centre (its axis, for the trunk) a forearm must meet the
+    fist: the target's radius and the forearm's, on a character ``height_m`` tall. On a
+    wide trunk a forearm at the head's 0.16 m was behind the trunk's surface."""
+    s = height_m / hits.ACTOR_HEIGHT_M
+    if target == "trunk":
+        return (hits.CAPSULES[0][3] + hits.CAPSULES[3][3]) * s
+    return INTERCEPT_M * s
+
+
 def meeting_point(
-    p0: NDArray[np.float64], aim_m: NDArray[np.float64], point: NDArray[np.float64]
-) -> NDArray[np.float64]:
+    p0: NDArray[np.float64], aim_m: NDArray[np.float64], point: NDArray[np.float64],
+    short_m: float = INTERCEPT_M,
+) -> NDArray[np.float64]:  # fmt: skip
     """``(3,)`` where a forearm at ``point`` meets the path from ``p0`` to ``aim_m``: the
-    path's point nearest it, between ``p0`` and ``INTERCEPT_M`` short of the aim."""
+    path's point nearest it, between ``p0`` and ``short_m`` short of the aim."""
     way = aim_m - p0
     length = max(float(np.linalg.norm(way)), 1e-9)
     u = float((point - p0) @ way) / length
-    return p0 + float(np.clip(u, 0.0, max(length - INTERCEPT_M, 0.0))) * way / length
+    return p0 + float(np.clip(u, 0.0, max(length - short_m, 0.0))) * way / length
 
 
 def trunk_clear_m(c: Cover, p0: NDArray[np.float64], v: NDArray[np.float64]) -> float:
@@ -110,11 +121,11 @@ def trunk_clear_m(c: Cover, p0: NDArray[np.float64], v: NDArray[np.float64]) -> 
 
 def _fit(
     c: Cover, p0: NDArray[np.float64], v: NDArray[np.float64], gap_m: float,
-    aim_m: NDArray[np.float64],
+    aim_m: NDArray[np.float64], short_m: float,
 ) -> Fit | None:  # fmt: skip
     if c.defence == "block":
         assert c.forearm_m is not None
-        offset = meeting_point(p0, aim_m, c.forearm_m) - c.forearm_m
+        offset = meeting_point(p0, aim_m, c.forearm_m, short_m) - c.forearm_m
         size = float(np.linalg.norm(offset))
         cost = c.cover_s + FIT_COST_S_M * size
         return Fit(c, offset, cost, 0.0) if size <= MAX_FIT_M else None
@@ -131,17 +142,19 @@ def choose(
     vel_m_s: NDArray[np.float64],
     gap_m: float,
     aim_m: NDArray[np.float64],
+    short_m: float = INTERCEPT_M,
 ) -> Fit | None:
     """The best defence against a strike at ``pos_m`` moving along ``vel_m_s`` towards
     ``aim_m`` (``(3,)`` each, root frame: where its path passes nearest the target) aimed
     at ``target`` ("head" or "trunk"). ``gap_m``: the head's radius plus the fist's, on
-    this character."""
+    this character; ``short_m``: how far short of the aim a forearm meets the fist
+    (``intercept_m``)."""
     zone = ZONE_OF_TARGET.get(target)
     fits = [
         f
         for c in covers
         if c.zone == zone and (c.defence == "block" or zone == "head")
-        for f in [_fit(c, pos_m, vel_m_s, gap_m, aim_m)]
+        for f in [_fit(c, pos_m, vel_m_s, gap_m, aim_m, short_m)]
         if f is not None
     ]
     return min(fits, key=lambda f: f.cost) if fits else None

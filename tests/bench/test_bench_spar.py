@@ -18,7 +18,10 @@ def test_the_spar_bench_measures_each_punch_thrown() -> None:
            "--seconds", "12", "--levels", "5"]  # fmt: skip
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=True)
     r = json.loads(done.stdout)["levels"]["5"]
-    assert r["punches"] >= 3 and r["detected"] == r["punches"], r
+    # Every punch that can touch the fighter is seen (one thrown from out of range while
+    # the fighter walks in need not be).
+    assert r["reaching"] >= 3 and r["reaching_detected"] == r["reaching"], r
+    assert r["detected"] <= r["punches"]
     d, at_tick = r["detection"], r["detection_at_next_tick"]
     assert d["runs"] == r["detected"] and d["p50_ms"] <= d["p99_ms"]
     assert at_tick["p50_ms"] >= d["p50_ms"]  # the next tick never comes before the sample
