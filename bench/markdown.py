@@ -291,7 +291,8 @@ def spar(sp: R | None) -> str:
     return (
         "`sparring bench spar`: a real server against `sparring-replay --synthetic attacker` "
         "(jabs, crosses and hooks at "
-        f"{sp['result']['settings']['speed_m_s']:g} m/s over OSC at 120 Hz), raw in "
+        f"{sp['result']['settings']['speed_m_s']:g} m/s over OSC at 120 Hz, thrown from "
+        f"{sp['result']['settings'].get('range_m', 'its place')} m), raw in "
         f"spar.json:\n\n```\n{sp['table']}\n```\n"
     )
 
