@@ -17,8 +17,8 @@ import pytest
 from sparring.bench.live import library
 from sparring.server import config
 from sparring.server.behaviour.clips import ClipLibrary
-from sparring.server.behaviour.planning import run_now
-from sparring.server.behaviour.strike import Planner, make_planner
+from sparring.server.behaviour.planning import PlanningWorker, run_now
+from sparring.server.behaviour.strike import Planner, PlanRequest, make_planner
 from sparring.server.behaviour.world import World
 from sparring.server.motion import characters
 from sparring.server.quality import figures
@@ -87,3 +87,21 @@ def test_captured_defences_stop_nine_punches_in_ten(name: str, db_path: Path) ->
 @pytest.mark.parametrize("name", NAMES)
 def test_defending_with_captured_clips_is_a_body(name: str, db_path: Path) -> None:
     assert_a_body(figures.measure_motion(_session(str(db_path), name).played))
+
+
+def test_the_defences_come_the_same_out_of_a_planning_process(db_path: Path) -> None:
+    """``serve`` plans in a process of its own: the adapted defences cross it (pickled)
+    and are the ones adapted here."""
+    cfg = config.load(None, {"record_dir": "", "database": str(db_path)}, environ={})
+    kid = characters.library()["kid"]
+    worker = PlanningWorker(cfg)
+    try:
+        crossed = worker.submit(PlanRequest("defences", kid)).result(timeout=240)
+    finally:
+        worker.shutdown()
+    here = _planner(str(db_path)).defences(kid)
+    assert [d.name for d in crossed] == [d.name for d in here] and len(here) >= 9
+    for a, b in zip(crossed, here, strict=True):
+        np.testing.assert_allclose(a.motion.lrot, b.motion.lrot, atol=1e-12)
+        assert [c.clip for c in a.covers] == [c.clip for c in b.covers]
+        assert a.motion.lrot.shape[1] == len(kid.skeleton.names)
