@@ -91,8 +91,9 @@ class Partner:
     def _consider(self, fid: int, f: Fighter, threat: Threat, busy: bool) -> None:
         if self.defender is None:
             return
-        stepping = f.state == State.MOVING and f.stepping()
-        reason = "not in guard" if busy or not (f.state == State.GUARD or stepping) else None
+        stance = _stance(f, busy)
+        stepping = stance == "stepping"
+        reason = "not in guard" if stance is None else None
         root, yaw = f.facing_shown(threat.t_s) if stepping else (f.root_m, f.yaw_rad)
         reason = reason or self.defender.consider(
             fid, threat, f.character, root, yaw, blocks_only=stepping
@@ -105,8 +106,9 @@ class Partner:
         planned = None if self.defender is None else self.defender.due(fid, now_s)
         if planned is None:
             return
-        stepping = fighter.state == State.MOVING and fighter.stepping()
-        if busy or not (fighter.state == State.GUARD or stepping):
+        stance = _stance(fighter, busy)
+        stepping = stance == "stepping"
+        if stance is None:
             self._skip(fid, now_s, "not in guard", {"limb": planned.limb})
             return
         if stepping and planned.fit.cover.defence != "block":
@@ -168,3 +170,13 @@ class Partner:
             if name.startswith("hand") and s.tracking == "ok" and s.pos_m is not None
         }
         return self.autonomy.decide(fid, now_s, opening(head_m, hands))
+
+
+def _stance(f: Fighter, busy: bool) -> str | None:
+    """How ``f`` can defend now: "guard" (any defence), "stepping" (a block over the step)
+    or None (striking, or a strike being prepared)."""
+    if busy:
+        return None
+    if f.state == State.GUARD:
+        return "guard"
+    return "stepping" if f.state == State.MOVING and f.stepping() else None
