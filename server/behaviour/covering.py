@@ -56,8 +56,6 @@ class Cover:
     ) -> NDArray[np.float64]:
         """``(3,)`` the fist's move that puts the forearm's middle on ``aim_m`` (world m)."""
         assert self.fist is not None and self.aim_m is not None
-        lpos = skel.offsets_m.copy()
-        lpos[0] = pose[0]
-        gpos = kinematics.forward(skel, pose[1], lpos)[1]
+        gpos = kinematics.pose_positions(skel, pose[0], pose[1])
         _, elbow, fist = arms.arm_joints(skel, self.fist)
         return np.asarray(self.aim_m - 0.5 * (gpos[elbow] + gpos[fist]))

@@ -350,10 +350,7 @@ class Fighter:
         return self._joints_in(self._shown_pose(now_s))[self.character.skeleton.index(joint)]
 
     def _joints_in(self, pose: sampling.Pose) -> NDArray[np.float64]:
-        skel = self.character.skeleton
-        lpos = skel.offsets_m.copy()
-        lpos[0] = pose[0]
-        return np.asarray(kinematics.forward(skel, pose[1], lpos)[1])
+        return kinematics.pose_positions(self.character.skeleton, pose[0], pose[1])
 
     def _shown_pose(self, now_s: float) -> sampling.Pose:
         return self._last_pose if self._last_pose is not None else self.pose(now_s)

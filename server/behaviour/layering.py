@@ -26,13 +26,8 @@ UPPER_ROOT = "Spine"
 
 
 def upper_body(skel: Skeleton, root: str = UPPER_ROOT) -> NDArray[np.bool_]:
-    """``(J,)`` True for ``root`` and every joint below it (joints come after parents)."""
-    mask = np.zeros(len(skel.names), dtype=bool)
-    mask[skel.index(root)] = True
-    for j, parent in enumerate(skel.parents):
-        if parent >= 0 and mask[parent]:
-            mask[j] = True
-    return mask
+    """``(J,)`` True for ``root`` and every joint below it."""
+    return skel.subtree(skel.index(root))
 
 
 @dataclass(frozen=True, eq=False)

@@ -224,15 +224,12 @@ class Planner:
 
 
 def _joint_positions(skel: Skeleton, pose_root: Pose) -> NDArray[np.float64]:
-    lpos = skel.offsets_m.copy()
-    lpos[0] = pose_root[0]
-    return kinematics.forward(skel, pose_root[1], lpos)[1]
+    return kinematics.pose_positions(skel, pose_root[0], pose_root[1])
 
 
 def _posture(pose_root: Pose, character: Character) -> NDArray[np.float64]:
     skel = character.skeleton
-    lpos = skel.offsets_m.copy()
-    lpos[0] = pose_root[0]
+    lpos = kinematics.pose_lpos(skel, pose_root[0])
     return features.posture(skel, pose_root[1], lpos, character.height_m)
 
 

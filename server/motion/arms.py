@@ -40,9 +40,7 @@ def shift_fist(skel: Skeleton, root_m: Array, lrot: Array, fist: str, offset_m: 
     (world, metres) from where the pose has it (as near as the arm reaches)."""
     if not np.any(offset_m):
         return lrot
-    lpos = skel.offsets_m.copy()
-    lpos[0] = root_m
-    grot, gpos = kinematics.forward(skel, lrot, lpos)
+    grot, gpos = kinematics.forward(skel, lrot, kinematics.pose_lpos(skel, root_m))
     arm, fore, end = arm_joints(skel, fist)
     shoulder, elbow, now = gpos[arm], gpos[fore], gpos[end]
     goal = now + np.asarray(offset_m, dtype=np.float64)

@@ -45,6 +45,21 @@ def forward(
     return grot, gpos
 
 
+def pose_lpos(skeleton: Skeleton, root_m: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``(J, 3)`` a single pose's local translations: the bone offsets, the root at
+    ``root_m`` ``(3,)`` (metres)."""
+    lpos = skeleton.offsets_m.copy()
+    lpos[0] = root_m
+    return lpos
+
+
+def pose_positions(
+    skeleton: Skeleton, root_m: NDArray[np.float64], lrot: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """``(J, 3)`` world joint positions of one pose: root ``(3,)`` m, ``lrot`` ``(J, 4)``."""
+    return forward(skeleton, lrot, pose_lpos(skeleton, root_m))[1]
+
+
 def positions(motion: Motion) -> NDArray[np.float64]:
     """``(F, J, 3)`` world joint positions of a motion, metres."""
     return forward(motion.skeleton, motion.lrot, motion.lpos_m)[1]

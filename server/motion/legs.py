@@ -40,7 +40,7 @@ FK = tuple[Array, Array]  # (grot (J, 4), gpos (J, 3)) of one pose
 
 def forward(skel: Skeleton, root_m: Array, lrot: Array) -> FK:
     """World rotations and positions of one pose."""
-    return kinematics.forward(skel, lrot, _lpos(skel, root_m))
+    return kinematics.forward(skel, lrot, kinematics.pose_lpos(skel, root_m))
 
 
 def refresh_legs(skel: Skeleton, fk: FK, lrot: Array) -> FK:
@@ -65,12 +65,6 @@ def ankle_for_ball(skel: Skeleton, ball_m: Array, foot_grot: Array) -> Array:
     """``(2, 3)`` ankle positions that put the balls of the feet on ``ball_m`` ``(2, 3)``
     with the feet turned ``foot_grot`` ``(2, 4)``."""
     return np.asarray(ball_m) - quat.apply(foot_grot, skel.offsets_m[leg_joints(skel)[:, 3]])
-
-
-def _lpos(skel: Skeleton, root_m: Array) -> Array:
-    lpos = skel.offsets_m.copy()
-    lpos[0] = root_m
-    return lpos
 
 
 def _pole(gpos: Array, legs: NDArray[np.int64], foot_grot: Array) -> Array:

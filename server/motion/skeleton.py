@@ -106,6 +106,14 @@ class Skeleton:
     def children(self, j: int) -> NDArray[np.int64]:
         return np.flatnonzero(self.parents == j)
 
+    def subtree(self, j: int) -> NDArray[np.bool_]:
+        """``(J,)`` True for joint ``j`` and every joint below it (parents come first)."""
+        inside = np.zeros(len(self.names), dtype=bool)
+        inside[j] = True
+        for k in range(j + 1, len(self.names)):
+            inside[k] = inside[self.parents[k]]
+        return inside
+
     def chain(self, ancestor: str, joint: str) -> list[int]:
         """Joint indices from ``ancestor`` down to ``joint`` inclusive."""
         a, j = self.index(ancestor), self.index(joint)

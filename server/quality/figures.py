@@ -86,20 +86,12 @@ def speeds_m_s(gpos_m: Array, dt_s: float) -> Array:
     return np.asarray(np.linalg.norm(np.gradient(gpos_m, dt_s, axis=0), axis=-1))
 
 
-def _below(skeleton: Skeleton, joint: int) -> NDArray[np.bool_]:
-    """``(J,)`` whether each joint descends from ``joint`` (parents-first order)."""
-    below = np.zeros(skeleton.n_joints, dtype=bool)
-    for j in range(joint + 1, skeleton.n_joints):
-        p = skeleton.parents[j]
-        below[j] = p == joint or below[p]
-    return below
-
-
 def bone_change_m(skeleton: Skeleton, gpos_m: Array, pelvis: int) -> float:
     """Largest change of a bone's length from its offset in the file, metres, over the
     bones below the pelvis (a pelvis under a floor-projected root, as Bandai's, moves
     by translation: that is no bone)."""
-    below = _below(skeleton, pelvis)
+    below = skeleton.subtree(pelvis)
+    below[pelvis] = False
     par = skeleton.parents[below]
     length = np.linalg.norm(gpos_m[:, below] - gpos_m[:, par], axis=-1)
     expected = np.linalg.norm(skeleton.offsets_m[below], axis=-1)
@@ -133,7 +125,7 @@ def _foot_skating(
 def measure(skeleton: Skeleton, grot: Array, gpos_m: Array, dt_s: float, roles: Roles) -> Quality:
     """The figures of FK output ``grot`` ``(F, J, 4)``, ``gpos_m`` ``(F, J, 3)``."""
     names = skeleton.names
-    body = np.flatnonzero(_below(skeleton, roles.pelvis) | (np.arange(len(names)) == roles.pelvis))
+    body = np.flatnonzero(skeleton.subtree(roles.pelvis))
     pelvis = gpos_m[:, roles.pelvis, 1]
     standing = rl.standing_pelvis_m(skeleton, roles, gpos_m)
     low_f, low_k = np.unravel_index(np.argmin(gpos_m[:, body, 1]), (gpos_m.shape[0], body.size))
