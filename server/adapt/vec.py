@@ -11,17 +11,13 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from sparring.server.motion import quat
+
 Array = NDArray[np.float64]
 _TINY = 1e-12
 
 
-_I1 = np.array([1, 2, 0])
-_I2 = np.array([2, 0, 1])
-
-
-def cross(a: Array, b: Array) -> Array:
-    """Cross product (``np.cross`` spends ~3x longer on axis bookkeeping at these sizes)."""
-    return a[..., _I1] * b[..., _I2] - a[..., _I2] * b[..., _I1]
+cross = quat.cross
 
 
 def norm(v: Array) -> Array:

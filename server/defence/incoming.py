@@ -38,6 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from sparring.server.motion import quat
+
 WINDOW_S = 0.026
 MIN_CLOSING_M_S = 1.2
 AIM_RADIUS_M = 0.3
@@ -111,7 +113,7 @@ def body_velocity(
     """``(3,)`` the velocity a point ``at_m`` would have carried by the user's body: the
     head's velocity plus its turn about the vertical through the head (m/s)."""
     omega = np.array([0.0, yaw_rate_rad_s, 0.0])
-    return head_vel_m_s + np.cross(omega, at_m - head_m)
+    return head_vel_m_s + quat.cross(omega, at_m - head_m)
 
 
 def assess(now: LimbNow, targets_m: NDArray[np.float64]) -> Threat | None:

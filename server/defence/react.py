@@ -51,7 +51,7 @@ def flinch(
     norm = float(np.linalg.norm(push))
     if strength == 0.0 or norm < 1e-9:
         return lrot
-    axis_world = np.cross([0.0, 1.0, 0.0], push / norm)
+    axis_world = quat.cross([0.0, 1.0, 0.0], push / norm)
     axis = quat.apply(quat.inv(lrot[0]), axis_world)  # the hips' frame, as the spine's
     out = lrot.copy()
     for joint, share in zip(CHAIN, SHARES.get(zone, SHARES["trunk"]), strict=True):

@@ -56,7 +56,7 @@ def _unit(v: Array) -> tuple[Array, Array]:
 
 def _any_perpendicular(e: Array) -> Array:
     helper = np.where(np.abs(e[..., 1:2]) < 0.9, [0.0, 1.0, 0.0], [1.0, 0.0, 0.0])
-    return _unit(np.cross(e, helper))[0]
+    return _unit(quat.cross(e, helper))[0]
 
 
 def bend_direction(axis: ArrayLike, pole: ArrayLike) -> Array:
@@ -123,7 +123,7 @@ def solve(
 def _twist_to(q: Array, axis: Array, have: Array, want: Array) -> Array:
     """``q`` followed by the turn about unit ``axis`` taking ``have`` to ``want`` (both
     perpendicular to ``axis``); the signed angle is robust even for opposite vectors."""
-    sin = np.sum(axis * np.cross(have, want), axis=-1)
+    sin = np.sum(axis * quat.cross(have, want), axis=-1)
     cos = np.sum(have * want, axis=-1)
     return quat.mul(quat.from_axis_angle(axis, np.arctan2(sin, cos)), q)
 

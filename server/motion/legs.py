@@ -144,7 +144,7 @@ def clear_toes(
         lever = np.maximum(np.linalg.norm(gpos[tips] - gpos[balls], axis=-1), 1e-3)
         angle = np.arcsin(np.clip(deficit / lever, 0.0, 1.0))
         # about toe x up, a positive turn raises the tip (d tip = angle * axis x toe)
-        axis = np.cross(gpos[tips] - gpos[balls], [0.0, 1.0, 0.0])
+        axis = quat.cross(gpos[tips] - gpos[balls], [0.0, 1.0, 0.0])
         axis /= np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-12)
         lift = quat.from_axis_angle(axis, angle)
         out = out.copy()

@@ -67,13 +67,28 @@ def inv(q: ArrayLike) -> Array:
     return q * np.array([-1.0, -1.0, -1.0, 1.0])
 
 
+_I1 = np.array([1, 2, 0])
+_I2 = np.array([2, 0, 1])
+
+
+def cross(a: ArrayLike, b: ArrayLike) -> Array:
+    """Cross product of ``(..., 3)`` vectors (broadcasting).
+
+    ``np.cross`` spends most of its time on axis bookkeeping (``moveaxis``) at the sizes
+    the tick uses: this is 3-4x faster on one vector or one skeleton's joints.
+    """
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    return a[..., _I1] * b[..., _I2] - a[..., _I2] * b[..., _I1]
+
+
 def apply(q: ArrayLike, v: ArrayLike) -> Array:
     """Rotate vectors ``v`` ``(..., 3)`` by unit quaternions ``q`` ``(..., 4)``."""
     q = np.asarray(q, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
     u = q[..., :3]
-    t = 2.0 * np.cross(u, v)
-    return v + q[..., 3:4] * t + np.cross(u, t)
+    t = 2.0 * cross(u, v)
+    return v + q[..., 3:4] * t + cross(u, t)
 
 
 def between(u: ArrayLike, v: ArrayLike) -> Array:
@@ -86,11 +101,11 @@ def between(u: ArrayLike, v: ArrayLike) -> Array:
     un = u / np.maximum(np.linalg.norm(u, axis=-1, keepdims=True), 1e-300)
     vn = v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
     w = 1.0 + np.sum(un * vn, axis=-1, keepdims=True)
-    axis = np.cross(un, vn)
+    axis = cross(un, vn)
     opposite = w[..., 0] < 1e-9
     if np.any(opposite):
         helper = np.where(np.abs(un[..., :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-        perp = np.cross(un, helper)
+        perp = cross(un, helper)
         perp /= np.linalg.norm(perp, axis=-1, keepdims=True)
         axis = np.where(opposite[..., None], perp, axis)
         w = np.where(opposite[..., None], 0.0, w)

@@ -38,6 +38,14 @@ def test_products_stay_unit(a: np.ndarray, b: np.ndarray) -> None:
     np.testing.assert_allclose(np.linalg.norm(quat.mul(a, b), axis=-1), 1.0, atol=1e-12)
 
 
+@settings(max_examples=50)
+@given(arrays(np.float64, (4, 3), elements=finite), arrays(np.float64, (3,), elements=finite))
+def test_cross_equals_numpys_and_broadcasts(a: np.ndarray, b: np.ndarray) -> None:
+    np.testing.assert_array_equal(quat.cross(a, b), np.cross(a, b))
+    np.testing.assert_array_equal(quat.cross(b, a[1]), np.cross(b, a[1]))
+    np.testing.assert_array_equal(quat.cross(list(b), [0.0, 1.0, 0.0]), np.cross(b, [0, 1, 0]))
+
+
 def test_mul_batched_equals_single() -> None:
     rng = np.random.default_rng(1)
     a = quat.normalize(rng.standard_normal((3, 7, 4)))
