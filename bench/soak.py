@@ -34,7 +34,7 @@ import numpy as np
 import websockets
 from pythonosc.osc_message_builder import OscMessageBuilder
 
-from sparring.bench import soak_ticks, stats
+from sparring.bench import hiccup, soak_ticks, stats
 
 if TYPE_CHECKING:
     from sparring.bench.live import Remote
@@ -44,6 +44,7 @@ AUTH = {"Authorization": f"Bearer {TOKEN}"}
 ORDERS = ("punch-left", "kick-right", "punch-right", "kick-left")
 RSS_GROWTH_BOUND_MIB = 32.0  # after warm-up; a leak of one frame per tick would pass it in ~6 min
 TICK_P99_TARGET_MS = 2.0
+CONNECT_WITHIN_S = 60.0  # for every viewer's first frame
 SLOW_RCVBUF = 4096  # bytes: a slow viewer's socket receive buffer (the kernel doubles it)
 HEAD_M = (0.0, 1.6, 1.2)
 
@@ -145,12 +146,17 @@ class Tally:
     health: list[dict[str, Any]] = field(default_factory=list)
     health_missed: int = 0  # health requests that timed out during the load
     loaded: dict[str, Any] | None = None  # the health over the loaded window, before closing
+    connected: int = 0  # viewers that have received a frame
+    elapsed_s: float = 0.0  # from the first connection to the stop
+    flood: tuple[int, int] = (0, 0)  # valid, junk datagrams sent in the loaded window
+    probe: dict[str, Any] = field(default_factory=dict)  # sparring.bench.hiccup, same window
 
     def count_frame(self, index: int, data: bytes) -> None:
         """One frame received by viewer ``index``; its id (header bytes 8-11) is kept."""
         self.frames[index] += 1
         frame_id = int.from_bytes(data[8:12], "little")
         ids = self.frame_ids[index]
+        self.connected += ids is None
         self.frame_ids[index] = (frame_id, frame_id) if ids is None else (ids[0], frame_id)
 
 
@@ -262,24 +268,47 @@ async def _load(live: Remote, load: Load) -> Tally:
         for i in range(load.viewers)
     ]  # fmt: skip
     tasks.append(asyncio.create_task(_watch(live, stop, tally, t0)))
-    await asyncio.sleep(load.warmup_s)
+    await _all_connected(tally, load.viewers, CONNECT_WITHIN_S)
+    await asyncio.sleep(load.warmup_s)  # the connect storm is not the loaded window
+    flood, probe = _start_flood(live, load), _start_probe(load)
     if load.order_period_s > 0:
         tasks.append(asyncio.create_task(_orders(live, load, stop, tally)))
     await asyncio.sleep(load.seconds)
     tally.loaded = await _health_now(live, load.seconds)  # before 100s of viewers close at once
     stop.set()
     await asyncio.gather(*tasks)
+    tally.elapsed_s = time.monotonic() - t0
+    tally.flood, tally.probe = _flood_counts(flood), _probe_result(probe)
     return tally
+
+
+async def _all_connected(tally: Tally, viewers: int, within_s: float) -> None:
+    """Until every viewer has had a frame (or ``within_s``: the soak then goes on with
+    those it has, and the report's viewer figures show the others)."""
+    until = time.monotonic() + within_s
+    while tally.connected < viewers and time.monotonic() < until:
+        await asyncio.sleep(0.05)
 
 
 # -- the run and its report -------------------------------------------------------------
 
 
 def _start_flood(live: Remote, load: Load) -> subprocess.Popen[str]:
-    duration = load.warmup_s + load.seconds
     cmd = [sys.executable, "-m", "sparring.bench.soak", "flood", str(live.osc_port)]
-    cmd += [str(load.flood_pps), str(duration)]
+    cmd += [str(load.flood_pps), str(load.seconds)]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
+
+
+def _start_probe(load: Load) -> subprocess.Popen[str]:
+    """The machine's own stalls over the same window (``sparring.bench.hiccup``)."""
+    cmd = [sys.executable, "-m", "sparring.bench.hiccup", str(load.seconds)]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
+
+
+def _probe_result(proc: subprocess.Popen[str]) -> dict[str, Any]:
+    out, _ = proc.communicate(timeout=30)
+    got: dict[str, Any] = json.loads(out)
+    return got
 
 
 def _flood_counts(proc: subprocess.Popen[str]) -> tuple[int, int]:
@@ -303,9 +332,7 @@ def measure(load: Load) -> dict[str, Any]:
             time.sleep(load.idle_s)
             idle = http.get("/api/health", params={"window_s": load.idle_s}).json()
             drops_before = udp_drops(live.osc_port)
-            flood = _start_flood(live, load)
             tally = asyncio.run(_load(live, load))
-            valid, junk = _flood_counts(flood)
             time.sleep(0.5)  # the last datagrams read
             final = http.get("/api/health", params={"window_s": min(60.0, load.seconds)}).json()
             drops_after = udp_drops(live.osc_port)
@@ -315,9 +342,10 @@ def measure(load: Load) -> dict[str, Any]:
         "idle": idle,
         "final": final,
         "tally": tally,
-        "flood": {"valid": valid, "junk": junk, "kernel_drops": drops},
+        "flood": {"valid": tally.flood[0], "junk": tally.flood[1], "kernel_drops": drops},
         "alive": alive,
         "warm_up_s": warm_s,
+        "probe": tally.probe,
     }
 
 
@@ -400,8 +428,8 @@ def _tick_report(
 
 def _stream_report(load: Load, tally: Tally, final: dict[str, Any]) -> dict[str, Any]:
     """Per-viewer frame rates, and what the server's slots held (sampled every 5 s)."""
-    fast = np.array(tally.frames[load.slow :], dtype=float) / (load.warmup_s + load.seconds)
-    slow = np.array(tally.frames[: load.slow], dtype=float) / (load.warmup_s + load.seconds)
+    fast = np.array(tally.frames[load.slow :], dtype=float) / tally.elapsed_s
+    slow = np.array(tally.frames[: load.slow], dtype=float) / tally.elapsed_s
     queued = [h["stream_slots"]["texts_queued_max"] for h in tally.health if "stream_slots" in h]
     held = [h["stream_slots"]["frames_held"] for h in tally.health if "stream_slots" in h]
     skipped = [h["stream_slots"]["frames_skipped"] for h in tally.health if "stream_slots" in h]
@@ -427,7 +455,7 @@ def _flood_report(load: Load, got: dict[str, Any]) -> dict[str, Any]:
     return {
         "target_pps": load.flood_pps,
         "sent": f["valid"] + f["junk"],
-        "achieved_pps": (f["valid"] + f["junk"]) / (load.warmup_s + load.seconds),
+        "achieved_pps": (f["valid"] + f["junk"]) / load.seconds,
         "valid_head_poses": f["valid"],
         "junk": f["junk"],
         "junk_kinds": sorted(junk_packets()),
@@ -447,6 +475,7 @@ def report(load: Load, got: dict[str, Any], base: np.ndarray) -> dict[str, Any]:
         "warm_up_s": got["warm_up_s"],  # start to planner and bodies ready, not measured
         "health_requests_missed": tally.health_missed,  # timed out (10 s) during the load
         "tick_lateness": _tick_report(load, got["idle"], got["final"], tally, base),
+        "machine_probe": got["probe"],
         "gc": soak_ticks.gc_report(got["idle"], got["final"]),
         "frames": soak_ticks.frames_report(load, tally),
         "memory": _memory_report(tally.rss, load.warmup_s),
@@ -470,6 +499,7 @@ def table(r: dict[str, Any]) -> str:
             f"tick lateness  p50 {t['p50_ms']:.3f} ms  p99 {t['p99_ms']:.3f} ms "
             f"(target {t['target_p99_ms']} ms; idle p99 {t['idle_p99_ms']:.3f} ms)",
             *soak_ticks.table_lines(r),
+            hiccup.line(r["machine_probe"]),
             f"server RSS     {m['rss_after_warmup_mib']:.1f} -> max {m['rss_max_mib']:.1f} MiB "
             f"(growth {m['growth_mib']:.1f}, bound {m['bound_growth_mib']:.0f} MiB)",
             f"viewers        fast p50 {s['fast_viewer_frames_hz_p50']:.1f} Hz, slow "

@@ -63,6 +63,15 @@ def test_under_load_collections_run_between_ticks_only(result: dict[str, Any]) -
     assert all(g["scheduled"] == g["count"] for g in gc["generations"]), gc
 
 
+def test_the_machine_probe_ticked_through_the_loaded_window(result: dict[str, Any]) -> None:
+    probe = result["machine_probe"]
+    # 10 s at 60 Hz, less what a loaded machine drops when it falls a tick behind
+    assert 0.9 * 600 <= probe["ticks"] <= 601, probe
+    late, over = probe["late_ms"], probe["overrun_ms"]
+    assert 0.0 <= late["p50"] <= late["p99"] <= late["max"]
+    assert 0.0 <= over["p50"] <= over["p99"] <= over["max"]
+
+
 def test_fast_viewers_frames_are_counted_by_id(result: dict[str, Any]) -> None:
     frames = result["frames"]
     assert frames["fast_viewers_counted"] == soak.Load().viewers - soak.Load().slow
