@@ -147,7 +147,8 @@ class Tally:
     health_missed: int = 0  # health requests that timed out during the load
     loaded: dict[str, Any] | None = None  # the health over the loaded window, before closing
     connected: int = 0  # viewers that have received a frame
-    elapsed_s: float = 0.0  # from the first connection to the stop
+    first_s: list[float] = field(default_factory=list)  # per viewer: its first frame (monotonic)
+    stop_s: float = 0.0
     flood: tuple[int, int] = (0, 0)  # valid, junk datagrams sent in the loaded window
     probe: dict[str, Any] = field(default_factory=dict)  # sparring.bench.hiccup, same window
 
@@ -156,7 +157,9 @@ class Tally:
         self.frames[index] += 1
         frame_id = int.from_bytes(data[8:12], "little")
         ids = self.frame_ids[index]
-        self.connected += ids is None
+        if ids is None:
+            self.connected += 1
+            self.first_s[index] = time.monotonic()
         self.frame_ids[index] = (frame_id, frame_id) if ids is None else (ids[0], frame_id)
 
 
@@ -164,6 +167,7 @@ async def _viewer(port: int, slow_hz: float | None, stop: asyncio.Event, tally: 
     index = len(tally.frames)
     tally.frames.append(0)
     tally.frame_ids.append(None)
+    tally.first_s.append(float("nan"))
     url = f"ws://127.0.0.1:{port}/ws/stream"
     sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     if slow_hz:  # a small window, so the server's sends block instead of filling kernel buffers
@@ -275,9 +279,9 @@ async def _load(live: Remote, load: Load) -> Tally:
         tasks.append(asyncio.create_task(_orders(live, load, stop, tally)))
     await asyncio.sleep(load.seconds)
     tally.loaded = await _health_now(live, load.seconds)  # before 100s of viewers close at once
+    tally.stop_s = time.monotonic()
     stop.set()
     await asyncio.gather(*tasks)
-    tally.elapsed_s = time.monotonic() - t0
     tally.flood, tally.probe = _flood_counts(flood), _probe_result(probe)
     return tally
 
@@ -428,8 +432,9 @@ def _tick_report(
 
 def _stream_report(load: Load, tally: Tally, final: dict[str, Any]) -> dict[str, Any]:
     """Per-viewer frame rates, and what the server's slots held (sampled every 5 s)."""
-    fast = np.array(tally.frames[load.slow :], dtype=float) / tally.elapsed_s
-    slow = np.array(tally.frames[: load.slow], dtype=float) / tally.elapsed_s
+    connected_s = tally.stop_s - np.array(tally.first_s)  # NaN: never had a frame
+    hz = np.where(np.isnan(connected_s), 0.0, np.array(tally.frames) / connected_s)
+    fast, slow = hz[load.slow :], hz[: load.slow]  # each over its own time connected
     queued = [h["stream_slots"]["texts_queued_max"] for h in tally.health if "stream_slots" in h]
     held = [h["stream_slots"]["frames_held"] for h in tally.health if "stream_slots" in h]
     skipped = [h["stream_slots"]["frames_skipped"] for h in tally.health if "stream_slots" in h]
