@@ -7,6 +7,9 @@ app, so planning shares the interpreter with the tick the way it does in the ser
 Ticks run back to back in simulated time (``now_s`` advances by 1/60 s); the figure
 is each tick's wall time, against the 60 Hz budget. A tick over budget is late.
 
+``locomotion_costs``: the same world with no orders, 1 and 20 fighters only moving (guard,
+turns and steps after the circling head), against issue 12's per-tick p99 targets.
+
 ``order_path``: one fighter, orders one after the other: the time from the order
 call to the planning thread starting (the paper's 3 ms "order to search"), and the
 planner's own search and adaptation times (the paper's 0.28 s and 40 ms hand-off).
@@ -35,6 +38,7 @@ from sparring.server.motion import characters
 
 RATE_HZ = 60.0
 BUDGET_MS = 1e3 / RATE_HZ
+LOCOMOTION_P99_TARGET_MS = {1: 1.0, 20: 5.0}  # fighters moving -> tick p99 (issue 12)
 _Q = np.array([0.0, 0.0, 0.0, 1.0])
 
 
@@ -51,18 +55,19 @@ def _head(t_s: float) -> np.ndarray:
     return np.array([0.6 * np.sin(a), 1.6, 0.6 * np.cos(a) - 0.6])
 
 
-def _tick_all(world: World, seconds: float, warm_s: float, order_every_s: float,
+def _tick_all(world: World, seconds: float, warm_s: float, order_every_s: float | None,
               pace: Callable[[], None] | None = None) -> np.ndarray:  # fmt: skip
-    """Tick ``seconds`` of simulated time; wall time of the ticks after ``warm_s``."""
+    """Tick ``seconds`` of simulated time; wall time of the ticks after ``warm_s``
+    (``order_every_s`` None: no orders)."""
     dt = 1.0 / RATE_HZ
     n_ticks = round((warm_s + seconds) * RATE_HZ)
-    every = max(1, round(order_every_s * RATE_HZ))
+    every = max(1, round(order_every_s * RATE_HZ)) if order_every_s else 0
     ids = list(world.fighters)
     out = []
     for k in range(n_ticks):
         t = k * dt
         world.offer_sample(PoseSample("head", t, _head(t), _Q, "osc"))
-        if k % every == 0 and k * dt > 1.0:
+        if every and k % every == 0 and k * dt > 1.0:
             fid = ids[(k // every) % len(ids)]
             if world.fighters[fid].state == State.GUARD:
                 world.order(ORDERS[(k // every) % 4], t, fid)
@@ -102,6 +107,26 @@ def tick_costs(counts: Sequence[int] = (1, 3, 10, 30, 100, 300), seconds: float 
         "max_fighters_p99_within_budget": max(fit) if fit else 0,
         "baseline": stats.summary(base, "us"),
     }  # fmt: skip
+
+
+def _no_plans(request: PlanRequest) -> Future[StrikePlan]:
+    raise AssertionError(f"no strike is ordered here, yet {request.kind} was asked")
+
+
+def locomotion_costs(seconds: float = 4.0, warm_s: float = 2.0) -> dict[str, Any]:
+    """Ticks of fighters that only move (follow the circling head: guard, turns, steps),
+    no orders and no planning beside them, against issue 12's targets (p99 per tick)."""
+    base = stats.baseline_s()
+    rows: dict[str, Any] = {}
+    for n, target_ms in LOCOMOTION_P99_TARGET_MS.items():
+        t = _tick_all(_world(n, _no_plans), seconds, warm_s, None)
+        row = stats.summary(t, "ms")
+        rows[str(n)] = row | {
+            "target_p99_ms": target_ms,
+            "meets_target": bool(row["p99_ms"] <= target_ms),
+            "ratio_to_baseline": stats.ratio_to_baseline(t, base),
+        }
+    return {"counts": rows, "baseline": stats.summary(base, "us")}
 
 
 def order_path(orders: int = 40) -> dict[str, Any]:

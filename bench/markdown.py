@@ -239,7 +239,20 @@ def fighters(f: R, png: str) -> str:
     return (f"Largest count measured whose tick p99 stays within the {_n(f['budget_ms'])} ms "
             f"budget: **{f['max_fighters_p99_within_budget']}** fighters.\n\n" +
             _table(["fighters", "tick p50 ms", "p99 ms", "late ticks", "runs",
-                    "p50 / baseline"], rows) + f"\n![fighters]({png})\n")  # fmt: skip
+                    "p50 / baseline"], rows) + f"\n![fighters]({png})\n" +
+            _locomotion(f.get("locomotion")))  # fmt: skip
+
+
+def _locomotion(lo: R | None) -> str:
+    if lo is None:  # reports before it was measured
+        return ""
+    rows = [[n, _n(v["p50_ms"]), _n(v["p99_ms"]), _n(v["target_p99_ms"]),
+             "yes" if v["meets_target"] else "no", _n(v["runs"]), _n(v["ratio_to_baseline"])]
+            for n, v in lo["counts"].items()]  # fmt: skip
+    return ("\nFighters only moving (no orders, no planning beside the tick; "
+            "`fighters.locomotion_costs`):\n\n" +
+            _table(["fighters", "tick p50 ms", "p99 ms", "target p99 ms", "met", "runs",
+                    "p50 / baseline"], rows))  # fmt: skip
 
 
 def filmstrips(fs: R) -> str:

@@ -89,7 +89,10 @@ def sections(s: Settings, out: Path) -> dict[str, Callable[[], dict[str, Any]]]:
         "adapt": lambda: bench_adapt.run(s.adapt_repeat),
         "latency": lambda: bench_latency.run(s.latency_seconds, s.latency_clients),
         "serverlat": lambda: serverlat.run(s.jitter_clients, s.jitter_seconds),
-        "fighters": lambda: fighters.tick_costs(s.fighter_counts, s.fighter_seconds),
+        "fighters": lambda: (
+            fighters.tick_costs(s.fighter_counts, s.fighter_seconds)
+            | {"locomotion": fighters.locomotion_costs(s.fighter_seconds)}
+        ),
         "order_path": lambda: fighters.order_path(s.orders),
         "accuracy": lambda: accuracy.run(s.grid, s.characters, s.accuracy_orders, s.workers),
         "filmstrip": lambda: _filmstrips(out),

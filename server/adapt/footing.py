@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sparring.server.adapt import feet
-from sparring.server.motion import humanoid, kinematics, legs, quat, sampling
+from sparring.server.motion import humanoid, kinematics, legs, legs_kernel, quat, sampling
 from sparring.server.motion.motion import Motion
 from sparring.server.motion.skeleton import Skeleton
 
@@ -123,9 +123,11 @@ class Footing:
     def apply(self, skel: Skeleton, pose: Pose, planted: Array, now_s: float, settle: bool) -> Pose:
         """The pose with its legs on the feet; ``planted`` ``(2,)`` from the clip;
         ``settle``: the clip is the guard, so feet out of its stance may step into it."""
-        root, lrot = pose
-        fk = legs.forward(skel, root, lrot)
-        free_m, free_q = legs.feet_now(fk, skel)
+        root, lrot = (np.ascontiguousarray(a, dtype=np.float64) for a in pose)
+        ix = legs_kernel.leg_index(skel)
+        bones = (ix.parents, ix.offsets_m, ix.legs)
+        grot, gpos = legs_kernel.forward(ix.parents, ix.offsets_m, root, lrot)
+        free_m, free_q = gpos[ix.legs[:, 3]], grot[ix.legs[:, 2]]
         ball_m, foot_q = free_m.copy(), free_q.copy()
         weight = np.zeros(2)
         for side, foot in enumerate(self._feet):
@@ -133,12 +135,10 @@ class Footing:
             may_settle = settle and not self._feet[1 - side].settling
             if self._advance(foot, bool(planted[side]), free, now_s, may_settle):
                 (ball_m[side], foot_q[side]), weight[side] = foot.target(free, now_s), 1.0
-        if not weight.any():
-            return root, legs.clear_toes(skel, root, lrot, TOE_FLOOR_M, fk=fk)
-        ankle_m = legs.ankle_for_ball(skel, ball_m, foot_q)
-        placed = legs.place(skel, root, lrot, ankle_m, foot_q, weight, fk)
-        fk = legs.refresh_legs(skel, fk, placed)
-        return root, legs.clear_toes(skel, root, placed, TOE_FLOOR_M, fk=fk)
+        if weight.any():
+            lrot = legs_kernel.place(*bones, lrot, ball_m, foot_q, weight, grot, gpos)
+            grot, gpos = legs_kernel.refresh_legs(*bones, ix.tips, grot, gpos, lrot)
+        return root, legs_kernel.clear_toes(*bones, ix.tips, lrot, grot, gpos, TOE_FLOOR_M)
 
     @staticmethod
     def _advance(f: _Foot, planted: bool, free: Pose, now_s: float, settle: bool) -> bool:
@@ -166,6 +166,13 @@ class Footing:
 def _out_of_stance(spot: Pose, free: Pose) -> bool:
     far = np.linalg.norm((spot[0] - free[0])[[0, 2]]) > SETTLE_M
     return bool(far or quat.angle(quat.mul(quat.inv(spot[1]), free[1])) > SETTLE_RAD)
+
+
+def warm(skel: Skeleton) -> None:
+    """Compile the leg kernels the footing calls (or load them from numba's cache), so a
+    fighter's first tick does not: seconds where no cache is written yet."""
+    rest = quat.identity((len(skel.names),))
+    Footing().apply(skel, (skel.offsets_m[0].copy(), rest), np.array([True, True]), 0.0, False)
 
 
 def hold(

@@ -1,0 +1,82 @@
+"""The compiled legs (``motion.legs_kernel``) against their reference (``motion.legs``).
+
+Every built-in character, random poses bent up to about 35 degrees per joint, feet put on
+random spots near where they are (some out of reach), weights 0, partial and 1: the two
+agree to 1e-12 (quaternions compared up to sign), so the tests of ``legs`` and of the
+footing hold for the fast path the tick uses.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sparring.server.motion import characters, legs, legs_kernel, quat
+from sparring.server.motion.skeleton import Skeleton
+
+NAMES = sorted(characters.library())
+
+
+def _pose(skel: Skeleton, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    lrot = quat.normalize(
+        quat.identity((len(skel.names),)) + rng.normal(0, 0.3, (len(skel.names), 4)) * [1, 1, 1, 0]
+    )
+    return np.array([0.0, 0.9, 0.0]) + rng.normal(0, 0.05, 3), lrot
+
+
+def _same_rot(a: np.ndarray, b: np.ndarray) -> None:
+    np.testing.assert_allclose(np.abs(np.sum(a * b, axis=-1)), 1.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_forward_and_refresh_equal_the_reference(name: str) -> None:
+    skel = characters.library()[name].skeleton
+    ix = legs_kernel.leg_index(skel)
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        root, lrot = _pose(skel, rng)
+        grot, gpos = legs_kernel.forward(ix.parents, ix.offsets_m, root, lrot)
+        ref = legs.forward(skel, root, lrot)
+        np.testing.assert_allclose(gpos, ref[1], atol=1e-12)
+        _same_rot(grot, ref[0])
+        bent = lrot.copy()
+        bent[ix.legs[:, 1]] = quat.normalize(bent[ix.legs[:, 1]] + [0.2, 0.0, 0.0, 0.0])
+        got = legs_kernel.refresh_legs(ix.parents, ix.offsets_m, ix.legs, ix.tips, grot, gpos, bent)
+        want = legs.refresh_legs(skel, ref, bent)
+        np.testing.assert_allclose(got[1], want[1], atol=1e-12)
+        _same_rot(got[0], want[0])
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_place_equals_the_reference(name: str) -> None:
+    skel = characters.library()[name].skeleton
+    ix = legs_kernel.leg_index(skel)
+    rng = np.random.default_rng(2)
+    for k in range(40):
+        root, lrot = _pose(skel, rng)
+        fk = legs.forward(skel, root, lrot)
+        ball_now, foot_now = legs.feet_now(fk, skel)
+        reach = 0.6 if k % 5 == 0 else 0.15  # one in five out of reach
+        ball = ball_now + rng.normal(0, reach, (2, 3))
+        foot = quat.normalize(foot_now + rng.normal(0, 0.2, (2, 4)))
+        weight = np.array([[1.0, 1.0], [0.0, 1.0], [0.3, 0.8], [1.0, 0.0]][k % 4])
+        got = legs_kernel.place(ix.parents, ix.offsets_m, ix.legs, lrot, ball, foot, weight, *fk)
+        want = legs.place(skel, root, lrot, legs.ankle_for_ball(skel, ball, foot), foot, weight, fk)
+        _same_rot(got, want)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_clear_toes_equals_the_reference(name: str) -> None:
+    skel = characters.library()[name].skeleton
+    ix = legs_kernel.leg_index(skel)
+    rng = np.random.default_rng(3)
+    lifted = 0
+    for _ in range(30):
+        root, lrot = _pose(skel, rng)
+        fk = legs.forward(skel, root, lrot)
+        floor = float(np.max(fk[1][ix.tips, 1])) + rng.uniform(-0.05, 0.05)  # some under it
+        got = legs_kernel.clear_toes(ix.parents, ix.offsets_m, ix.legs, ix.tips, lrot, *fk, floor)
+        want = legs.clear_toes(skel, root, lrot, floor, fk=fk)
+        _same_rot(got, want)
+        lifted += not np.array_equal(got, lrot)
+    assert lifted >= 10  # the lift itself was compared, not only poses left alone
