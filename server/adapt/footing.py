@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sparring.server.adapt import feet
-from sparring.server.motion import humanoid, kinematics, legs, legs_kernel, quat, sampling
+from sparring.server.motion import humanoid, kinematics, legs, pose_kernels, quat, sampling
 from sparring.server.motion.motion import Motion
 from sparring.server.motion.skeleton import Skeleton
 
@@ -124,9 +124,9 @@ class Footing:
         """The pose with its legs on the feet; ``planted`` ``(2,)`` from the clip;
         ``settle``: the clip is the guard, so feet out of its stance may step into it."""
         root, lrot = (np.ascontiguousarray(a, dtype=np.float64) for a in pose)
-        ix = legs_kernel.leg_index(skel)
+        ix = pose_kernels.leg_index(skel)
         bones = (ix.parents, ix.offsets_m, ix.legs)
-        grot, gpos = legs_kernel.forward(ix.parents, ix.offsets_m, root, lrot)
+        grot, gpos = pose_kernels.forward(ix.parents, ix.offsets_m, root, lrot)
         free_m, free_q = gpos[ix.legs[:, 3]], grot[ix.legs[:, 2]]
         ball_m, foot_q = free_m.copy(), free_q.copy()
         weight = np.zeros(2)
@@ -136,9 +136,9 @@ class Footing:
             if self._advance(foot, bool(planted[side]), free, now_s, may_settle):
                 (ball_m[side], foot_q[side]), weight[side] = foot.target(free, now_s), 1.0
         if weight.any():
-            lrot = legs_kernel.place(*bones, lrot, ball_m, foot_q, weight, grot, gpos)
-            grot, gpos = legs_kernel.refresh_legs(*bones, ix.tips, grot, gpos, lrot)
-        return root, legs_kernel.clear_toes(*bones, ix.tips, lrot, grot, gpos, TOE_FLOOR_M)
+            lrot = pose_kernels.place(*bones, lrot, ball_m, foot_q, weight, grot, gpos)
+            grot, gpos = pose_kernels.refresh_legs(*bones, ix.tips, grot, gpos, lrot)
+        return root, pose_kernels.clear_toes(*bones, ix.tips, lrot, grot, gpos, TOE_FLOOR_M)
 
     @staticmethod
     def _advance(f: _Foot, planted: bool, free: Pose, now_s: float, settle: bool) -> bool:

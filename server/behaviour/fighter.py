@@ -481,7 +481,5 @@ def _offset(
     """``pose`` plus the offset of ``start`` from ``base``, that offset faded by ``w`` (0: all
     of it, 1: none): root added, rotations pre-multiplied per joint."""
     delta = quat.mul(start[1], quat.inv(base[1]))
-    lrot = quat.mul(
-        quat.slerp(delta, quat.identity(delta.shape[:-1]), np.full(delta.shape[:-1], w)), pose[1]
-    )
+    lrot = quat.mul(sampling.slerp_pose(delta, quat.identity(delta.shape[:-1]), w), pose[1])
     return pose[0] + (1.0 - w) * (start[0] - base[0]), quat.normalize(lrot)

@@ -150,8 +150,10 @@ def from_matrix(m: ArrayLike) -> Array:
 
 def yaw_rotation(yaw_rad: ArrayLike) -> Array:
     """Rotations about the world's vertical axis +Y (``(...)`` -> ``(..., 4)``)."""
-    yaw = np.asarray(yaw_rad, dtype=np.float64)
-    return from_axis_angle(np.broadcast_to([0.0, 1.0, 0.0], (*yaw.shape, 3)), yaw)
+    half = 0.5 * np.asarray(yaw_rad, dtype=np.float64)
+    q = np.zeros((*half.shape, 4))  # written out: every fighter turns its clip every tick
+    q[..., 1], q[..., 3] = np.sin(half), np.cos(half)
+    return q
 
 
 def slerp(a: ArrayLike, b: ArrayLike, t: ArrayLike) -> Array:

@@ -1,4 +1,4 @@
-"""The compiled legs (``motion.legs_kernel``) against their reference (``motion.legs``).
+"""The compiled legs (``motion.pose_kernels``) against their reference (``motion.legs``).
 
 Every built-in character, random poses bent up to about 35 degrees per joint, feet put on
 random spots near where they are (some out of reach), weights 0, partial and 1: the two
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sparring.server.motion import characters, legs, legs_kernel, quat
+from sparring.server.motion import characters, legs, pose_kernels, quat
 from sparring.server.motion.skeleton import Skeleton
 
 NAMES = sorted(characters.library())
@@ -31,17 +31,17 @@ def _same_rot(a: np.ndarray, b: np.ndarray) -> None:
 @pytest.mark.parametrize("name", NAMES)
 def test_forward_and_refresh_equal_the_reference(name: str) -> None:
     skel = characters.library()[name].skeleton
-    ix = legs_kernel.leg_index(skel)
+    ix = pose_kernels.leg_index(skel)
     rng = np.random.default_rng(1)
     for _ in range(20):
         root, lrot = _pose(skel, rng)
-        grot, gpos = legs_kernel.forward(ix.parents, ix.offsets_m, root, lrot)
+        grot, gpos = pose_kernels.forward(ix.parents, ix.offsets_m, root, lrot)
         ref = legs.forward(skel, root, lrot)
         np.testing.assert_allclose(gpos, ref[1], atol=1e-12)
         _same_rot(grot, ref[0])
         bent = lrot.copy()
         bent[ix.legs[:, 1]] = quat.normalize(bent[ix.legs[:, 1]] + [0.2, 0.0, 0.0, 0.0])
-        got = legs_kernel.refresh_legs(ix.parents, ix.offsets_m, ix.legs, ix.tips, grot, gpos, bent)
+        got = pose_kernels.refresh_legs(ix.parents, ix.offsets_m, ix.legs, ix.tips, grot, gpos, bent)
         want = legs.refresh_legs(skel, ref, bent)
         np.testing.assert_allclose(got[1], want[1], atol=1e-12)
         _same_rot(got[0], want[0])
@@ -50,7 +50,7 @@ def test_forward_and_refresh_equal_the_reference(name: str) -> None:
 @pytest.mark.parametrize("name", NAMES)
 def test_place_equals_the_reference(name: str) -> None:
     skel = characters.library()[name].skeleton
-    ix = legs_kernel.leg_index(skel)
+    ix = pose_kernels.leg_index(skel)
     rng = np.random.default_rng(2)
     for k in range(40):
         root, lrot = _pose(skel, rng)
@@ -60,7 +60,7 @@ def test_place_equals_the_reference(name: str) -> None:
         ball = ball_now + rng.normal(0, reach, (2, 3))
         foot = quat.normalize(foot_now + rng.normal(0, 0.2, (2, 4)))
         weight = np.array([[1.0, 1.0], [0.0, 1.0], [0.3, 0.8], [1.0, 0.0]][k % 4])
-        got = legs_kernel.place(ix.parents, ix.offsets_m, ix.legs, lrot, ball, foot, weight, *fk)
+        got = pose_kernels.place(ix.parents, ix.offsets_m, ix.legs, lrot, ball, foot, weight, *fk)
         want = legs.place(skel, root, lrot, legs.ankle_for_ball(skel, ball, foot), foot, weight, fk)
         _same_rot(got, want)
 
@@ -68,15 +68,26 @@ def test_place_equals_the_reference(name: str) -> None:
 @pytest.mark.parametrize("name", NAMES)
 def test_clear_toes_equals_the_reference(name: str) -> None:
     skel = characters.library()[name].skeleton
-    ix = legs_kernel.leg_index(skel)
+    ix = pose_kernels.leg_index(skel)
     rng = np.random.default_rng(3)
     lifted = 0
     for _ in range(30):
         root, lrot = _pose(skel, rng)
         fk = legs.forward(skel, root, lrot)
         floor = float(np.max(fk[1][ix.tips, 1])) + rng.uniform(-0.05, 0.05)  # some under it
-        got = legs_kernel.clear_toes(ix.parents, ix.offsets_m, ix.legs, ix.tips, lrot, *fk, floor)
+        got = pose_kernels.clear_toes(ix.parents, ix.offsets_m, ix.legs, ix.tips, lrot, *fk, floor)
         want = legs.clear_toes(skel, root, lrot, floor, fk=fk)
         _same_rot(got, want)
         lifted += not np.array_equal(got, lrot)
     assert lifted >= 10  # the lift itself was compared, not only poses left alone
+
+
+def test_slerp_rows_equals_quat_slerp_including_near_and_opposite_rows() -> None:
+    rng = np.random.default_rng(4)
+    a = quat.normalize(rng.normal(size=(24, 4)))
+    b = quat.normalize(rng.normal(size=(24, 4)))
+    b[:4] = a[:4]  # identical rows: the linear branch
+    b[4:8] = -quat.normalize(a[4:8] + 1e-7)  # nearly the same rotation, other hemisphere
+    for t in (0.0, 0.25, 0.5, 0.9, 1.0):
+        got = pose_kernels.slerp_rows(a, b, t)
+        np.testing.assert_allclose(got, quat.slerp(a, b, np.full(24, t)), atol=1e-12)

@@ -1,18 +1,21 @@
-"""``motion.legs`` for one pose, compiled: the feet every fighter's every tick puts down.
+"""One pose's hot steps, compiled: a clip sampled between frames, and its legs on the feet.
 
 Glossary
 --------
 - quaternions are x, y, z, w (as scipy); ``lrot``/``grot`` local/global rotations;
-  positions in metres. Arguments and results are those of ``motion.legs``.
+  positions in metres. Arguments and results are those of ``motion.quat.slerp`` and
+  ``motion.legs``, which stay the references: vectorised numpy, the same arithmetic step
+  for step.
 - ``LegIndex``: a skeleton's joint indices the legs use (hip, knee, ankle, ball, toe tip).
 
-``motion.legs`` is the reference: vectorised numpy, the same arithmetic step for step.
-Called on one pose, each of its numpy calls costs a microsecond or more on arrays of two
-legs, and a fighter's footing makes about four hundred of them a tick (about 1 ms, 90 %
-of a fighter's tick). Here each step is one compiled call over scalars (numba), about
-twenty times faster; ``tests/motion/test_legs_kernel.py`` holds the two to 1e-12.
-numba compiles on first call and caches the machine code beside this file (seconds once,
-milliseconds after), so the server warms it before it says it is running.
+Why compiled: called on one pose, each numpy call costs a microsecond or more on arrays of
+two legs or one skeleton's joints, and a fighter's tick made about four hundred of them
+(about 1 ms, 90 % of it in the footing). Here each step is one compiled call over scalars
+(numba), about twenty times faster; ``tests/motion/test_pose_kernels.py`` holds these to
+the references to 1e-12. numba compiles on first call and caches the machine code beside
+this file (seconds once, milliseconds after), so the server warms it before its first
+tick. All of it is one file because numba's cache does not notice a change in a compiled
+function of another file that these call.
 """
 
 from __future__ import annotations
@@ -134,6 +137,15 @@ def _slerp(a: Array, b: Array, t: float) -> Array:
     else:
         wa, wb = np.sin((1.0 - t) * theta) / s, np.sin(t * theta) / s
     return _normalize(wa * a + wb * b)
+
+
+@_jit
+def slerp_rows(a: Array, b: Array, t: float) -> Array:
+    """``(J, 4)``: each row of ``a`` ``(J, 4)`` towards ``b``'s at ``t``, as ``quat.slerp``."""
+    out = np.empty_like(a)
+    for j in range(a.shape[0]):
+        out[j] = _slerp(a[j], b[j], t)
+    return out
 
 
 # -- forward kinematics ----------------------------------------------------------------
