@@ -28,7 +28,6 @@ from sparring.clients.tracker_replay import sender, synthetic
 from sparring.protocol import frame as wire
 from sparring.protocol import messages
 from sparring.server import health, record, startup, stopping
-from sparring.server.adapt import footing
 from sparring.server.behaviour.clips import ClipLibrary
 from sparring.server.behaviour.limbs import LIMBS
 from sparring.server.behaviour.planning import PlanningWorker
@@ -45,6 +44,7 @@ from sparring.server.input.samples import CharacterCommand, MarkersSample, Order
 from sparring.server.input.sources import SourceStats
 from sparring.server.input.vrpn import VrpnTrackerClient
 from sparring.server.input.xr_input import XrInput
+from sparring.server.motion import pose_kernels
 from sparring.server.motion.characters import Character
 from sparring.server.output.api import create_app
 from sparring.server.output.bodies import BodyCache
@@ -90,8 +90,8 @@ class Server:
         self.rejects = RejectCounter()
         self.planning = PlanningWorker(cfg, planner)
         self.bodies = BodyCache(self.planning.call)  # built off the interpreter lock
-        if characters:  # the footing's compiled kernels loaded before the first tick
-            footing.warm(next(iter(characters.values())).skeleton)
+        if characters:  # the compiled pose kernels loaded before the first tick
+            pose_kernels.warm(next(iter(characters.values())).skeleton)
         self.world = World(cfg, library, characters, self._submit, 0.0)
         self._loop: asyncio.AbstractEventLoop | None = None
         self._warm_ups: list[Future[StrikePlan]] = []

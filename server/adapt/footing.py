@@ -168,13 +168,6 @@ def _out_of_stance(spot: Pose, free: Pose) -> bool:
     return bool(far or quat.angle(quat.mul(quat.inv(spot[1]), free[1])) > SETTLE_RAD)
 
 
-def warm(skel: Skeleton) -> None:
-    """Compile the leg kernels the footing calls (or load them from numba's cache), so a
-    fighter's first tick does not: seconds where no cache is written yet."""
-    rest = quat.identity((len(skel.names),))
-    Footing().apply(skel, (skel.offsets_m[0].copy(), rest), np.array([True, True]), 0.0, False)
-
-
 def hold(
     skel: Skeleton,
     lrot: Array,

@@ -325,3 +325,17 @@ def clear_toes(
             world = _mul(_axis_angle(axis, angle), grot[ball])
             out[ball] = _mul(_inv(grot[parents[ball]]), world)
     return out
+
+
+def warm(skel: Skeleton) -> None:
+    """Compile every kernel here (or load it from numba's cache), so the first tick does
+    not: about 9 s where no cache is written yet, a fraction of a second after."""
+    ix = leg_index(skel)
+    rest = np.zeros((len(skel.names), 4))
+    rest[:, 3] = 1.0
+    slerp_rows(rest, rest, 0.5)
+    grot, gpos = forward(ix.parents, ix.offsets_m, ix.offsets_m[0].copy(), rest)
+    balls, feet = gpos[ix.legs[:, 3]], grot[ix.legs[:, 2]]
+    lrot = place(ix.parents, ix.offsets_m, ix.legs, rest, balls, feet, np.ones(2), grot, gpos)
+    grot, gpos = refresh_legs(ix.parents, ix.offsets_m, ix.legs, ix.tips, grot, gpos, lrot)
+    clear_toes(ix.parents, ix.offsets_m, ix.legs, ix.tips, lrot, grot, gpos, 0.0)
