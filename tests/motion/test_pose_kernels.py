@@ -41,7 +41,9 @@ def test_forward_and_refresh_equal_the_reference(name: str) -> None:
         _same_rot(grot, ref[0])
         bent = lrot.copy()
         bent[ix.legs[:, 1]] = quat.normalize(bent[ix.legs[:, 1]] + [0.2, 0.0, 0.0, 0.0])
-        got = pose_kernels.refresh_legs(ix.parents, ix.offsets_m, ix.legs, ix.tips, grot, gpos, bent)
+        got = pose_kernels.refresh_legs(
+            ix.parents, ix.offsets_m, ix.legs, ix.tips, grot, gpos, bent
+        )
         want = legs.refresh_legs(skel, ref, bent)
         np.testing.assert_allclose(got[1], want[1], atol=1e-12)
         _same_rot(got[0], want[0])
