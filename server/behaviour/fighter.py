@@ -36,6 +36,7 @@ FADE_S = 0.2  # cross-fade between clips
 #: In the guard the fighter turns in place towards the user, at most this fast; its planted
 #: feet stay put (footing) and step round into the stance once turned too far for it.
 TURN_RAD_S = np.deg2rad(60.0)
+STEP_TURN_SHARE = 0.4  # a step turns the body in its first 40 %: over all of it, facing lagged
 TURN_DEADBAND_RAD = np.deg2rad(3.0)
 CHARACTER_FADE_S = 0.35  # cross-fade when the body changes
 DEFENCE_FADE_S = 0.05  # defences start from the guard, and a block is in place in 0.13 s
@@ -71,7 +72,9 @@ class _Playing:
         )
 
     def yaw(self, now_s: float) -> float:
-        u = float(sampling.smoothstep(self.t(now_s) / max(self.motion.duration_s, 1e-6)))
+        u = float(
+            sampling.smoothstep(self.t(now_s) / max(STEP_TURN_SHARE * self.motion.duration_s, 1e-6))
+        )
         return self.yaw0_rad + u * locomotion.wrap_rad(self.yaw1_rad - self.yaw0_rad)
 
     def end_m(self) -> NDArray[np.float64]:

@@ -108,12 +108,13 @@ def test_the_body_stays_a_body(name: str) -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_the_fighter_keeps_facing_a_user_who_circles(name: str) -> None:
-    """Turning in place in the guard (fighter.TURN_RAD_S), and steps whose end yaw follows
-    the user as they go: with an order every 2.5 s, the user is within 20 degrees of the
-    facing shown, seen from where the body is (its hips), 0.81-0.96 of the time the fighter
-    is not striking (issue 12 asks 0.9: the kid, 0.81, and the giant, 0.90, step most).
-    Measured from the fighter's place between steps, as before: 0.69-0.86 (0.45-0.67 when
-    only the guard turned, 0.20-0.35 when only steps did)."""
+    """Turning in place in the guard (fighter.TURN_RAD_S), and steps that turn in their first
+    ``fighter.STEP_TURN_SHARE`` (0.4) and whose end yaw follows the user as they go: with an
+    order every 2.5 s, the user is within 20 degrees of the facing shown, seen from where the
+    body is (its hips), 0.92-0.99 of the time the fighter is not striking (issue 12 asks 0.9).
+    Steps that turned over their whole length gave 0.81-0.96 (the kid, stepping back and to
+    the side from a user close in, lagged most); measured from the fighter's place between
+    steps, 0.69-0.86 (0.45-0.67 when only the guard turned, 0.20-0.35 when only steps did)."""
     off = session(name)[2][int(3.0 / DT) :]  # after the first approach
     off = off[~np.isnan(off)]
-    assert np.mean(off < np.deg2rad(20.0)) > 0.75
+    assert np.mean(off < np.deg2rad(20.0)) >= 0.9
