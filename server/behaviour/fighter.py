@@ -61,9 +61,16 @@ class _Playing:
     yaw1_rad: float
     plan: StrikePlan | None = None
     contact_done: bool = False
+    rate: float = 1.0  # clip seconds per second (a step hurried after a user moving off)
 
     def t(self, now_s: float) -> float:
-        return now_s - self.start_s
+        """Time into the clip (its own seconds)."""
+        return (now_s - self.start_s) * self.rate
+
+    def set_rate(self, now_s: float, rate: float) -> None:
+        """Play on at ``rate`` from where the clip is now (no jump in its time)."""
+        self.start_s = now_s - self.t(now_s) / rate
+        self.rate = rate
 
     def done(self, now_s: float) -> bool:
         return (
@@ -110,6 +117,7 @@ class Fighter:
         self._last_pose: sampling.Pose | None = None
         self._shown: tuple[float, sampling.Pose] | None = None  # the pose of the last now_s
         self.footing = footing.Footing()
+        self._lead = locomotion.HeadLead()  # how fast the user walks, for the steps
         self._turned_s = now_s
         self._contacts: dict[int, tuple[Motion, NDArray[np.bool_]]] = {}
         self._flinch: tuple[float, NDArray[np.float64], str] | None = None  # (t_s, push, zone)
@@ -158,6 +166,8 @@ class Fighter:
         ``hold``: a strike is coming, so no new step starts.
         """
         happened: list[str] = []
+        if head.tracking == "ok" and head.pos_m is not None:
+            self._lead.update(now_s, head.pos_m)
         p = self.playing
         due_s = self.contact_due_s()
         if due_s is not None and now_s >= due_s - 1e-6:
@@ -192,10 +202,19 @@ class Fighter:
         )
         if choice.step is not None:
             self.playing = self._start(choice.step, now_s, choice.yaw_rad)
+            self.playing.rate = max(choice.rate, self._keeping_up(self.playing))
             self.state = State.MOVING
         else:
             self.state = State.GUARD
             self._turn_in_place(now_s, head.pos_m)
+
+    def _keeping_up(self, p: _Playing) -> float:
+        """The pace at which the step's clip carries the fighter as fast as the user walks
+        (with a fifth to spare), at most ``locomotion.MAX_STEP_RATE``."""
+        travel_m = float(np.linalg.norm(root_travel_m(p.motion)[[0, 2]]))
+        speed_m_s = float(np.linalg.norm(self._lead.velocity_m_s))
+        need = 1.2 * speed_m_s * p.motion.duration_s / max(travel_m, 1e-3)
+        return min(need, locomotion.MAX_STEP_RATE)
 
     def _steer_step(self, now_s: float, head_m: NDArray[np.float64]) -> None:
         """A step ends facing the user where the user is now, not where they were when it
@@ -271,6 +290,9 @@ class Fighter:
         its upper body only (``layering``), the legs stepping on; the library's clip or a
         ``captured`` one."""
         motion = captured.motion if captured is not None else self.clip_motion(fit.cover.clip)
+        # The block is aimed at a point in the world: a hurried step would carry the arm off it
+        # (stepping blocks held 8 of 12 punches at the hurried pace, 10 at the clip's).
+        self.playing.set_rate(now_s, min(self.playing.rate, 1.0))
         self._layer = UpperLayer(motion, now_s, upper_body(self.character.skeleton))
         root, yaw = self.facing_shown(now_s)
         turn = quat.yaw_rotation(yaw)
@@ -397,9 +419,8 @@ class Fighter:
                                         self.root_m.copy(), self.yaw_rad, self.yaw_rad)  # fmt: skip
                 self.state, self._cover = State.GUARD, None
                 return
-            self.playing = _Playing(
-                p.kind, self.clip_motion(name), p.start_s, p.origin_m, p.yaw0_rad, p.yaw1_rad
-            )
+            self.playing = _Playing(p.kind, self.clip_motion(name), p.start_s, p.origin_m,
+                                    p.yaw0_rad, p.yaw1_rad, rate=p.rate)  # fmt: skip
 
     def _clip_name_of(self, p: _Playing) -> str | None:
         return next((k[0] for k, m in self._cache.items() if m is p.motion), None)

@@ -15,14 +15,24 @@ from numpy.typing import NDArray
 BAND_H = (0.36, 0.58)  # striking band, as fractions of the character's height
 FACE_TOLERANCE_RAD = np.deg2rad(20.0)
 START_DISTANCE_M = 2.0  # the paper: the fighter starts 2 m in front of the user
+# Steps are played faster than their clips: the built-in ones take 1.13 s for 0.3 m, a
+# fighter's step 0.3-0.6 s (here 0.9 s at the least urgent, 0.57 s at the most). Faster
+# still (up to 2.5 times) kept a walking user in the band no more often, and a block
+# raised over such a step was carried off its aim (8 of 12 stepping blocks held, not 10).
+MIN_STEP_RATE = 1.25
+MAX_STEP_RATE = 2.0
+LEAD_S = 0.0  # steps are chosen for where the user will be this much later
+VELOCITY_TAU_S = 0.15  # the user's velocity, smoothed over about this long
 
 
 @dataclass(frozen=True)
 class StepChoice:
-    """The step to take (``None``: stay) and the heading to turn to meanwhile."""
+    """The step to take (``None``: stay), the heading to turn to meanwhile, and how fast to
+    play the step's clip (1: its own pace)."""
 
     step: str | None
     yaw_rad: float
+    rate: float = 1.0
 
 
 def heading_to(from_m: NDArray[np.float64], to_m: NDArray[np.float64]) -> float:
@@ -52,14 +62,23 @@ def choose_step(
     face = heading_to(root_m, head_m)
     turn = wrap_rad(face - yaw_rad)
     near, far = band_m(height_m)
+    out = max(distance - far, near - distance) / (0.5 * (far - near))  # > 0: out of the band
     if distance > far:
-        return StepChoice("step-forward", face)
+        return StepChoice("step-forward", face, step_rate(out))
     if distance < near:
-        return StepChoice("step-back", face)
+        return StepChoice("step-back", face, step_rate(out))
     if abs(turn) > FACE_TOLERANCE_RAD:
         # Circle round the user: a step to the side the user went, turning meanwhile.
-        return StepChoice("step-left" if turn > 0 else "step-right", face)
+        side = "step-left" if turn > 0 else "step-right"
+        return StepChoice(side, face, step_rate(abs(turn) / FACE_TOLERANCE_RAD - 1.0))
     return StepChoice(None, yaw_rad)
+
+
+def step_rate(urgency: float) -> float:
+    """A step's pace: its clip's own (1) for a user just out of the band or just off the
+    facing, up to ``MAX_STEP_RATE`` for one half a band width out, or twice the tolerance
+    off (``urgency`` 1): a user walking off is followed, not watched leaving."""
+    return MIN_STEP_RATE + (MAX_STEP_RATE - MIN_STEP_RATE) * min(max(urgency, 0.0), 1.0)
 
 
 def start_pose(head_m: NDArray[np.float64] | None) -> tuple[NDArray[np.float64], float]:
@@ -75,3 +94,29 @@ def start_pose(head_m: NDArray[np.float64] | None) -> tuple[NDArray[np.float64],
     d = centre_dir / n if n > 1e-6 else np.array([0.0, 1.0])
     root = np.array([head[0] + START_DISTANCE_M * d[0], 0.0, head[2] + START_DISTANCE_M * d[1]])
     return root, heading_to(root, head)
+
+
+class HeadLead:
+    """How fast the user walks: their head's floor velocity, smoothed (exponentially,
+    ``VELOCITY_TAU_S``), so that a step keeps up with them. Pure state; time is ``t_s``.
+
+    Steps are still chosen for where the user is, not where they are going: chosen for
+    the head 0.4 s ahead (with steps played up to 2.5 times their pace), the fighter kept a
+    walking user in its band 0.86-0.90 of the time instead of 0.72-0.90, but chased the
+    synthetic attacker, who steps to keep its range, into every punch (kid and stocky
+    defended 0.3 of them)."""
+
+    def __init__(self) -> None:
+        self._last: tuple[float, NDArray[np.float64]] | None = None
+        self.velocity_m_s = np.zeros(3)
+
+    def update(self, t_s: float, head_m: NDArray[np.float64]) -> None:
+        """Take the head at ``t_s`` (``(3,)`` m); a gap over a second restarts from rest."""
+        head = np.asarray(head_m, dtype=np.float64) * [1.0, 0.0, 1.0]
+        if self._last is not None and 0.0 < t_s - self._last[0] <= 1.0:
+            dt = t_s - self._last[0]
+            k = 1.0 - np.exp(-dt / VELOCITY_TAU_S)
+            self.velocity_m_s += k * ((head - self._last[1]) / dt - self.velocity_m_s)
+        elif self._last is None or t_s - self._last[0] > 1.0:
+            self.velocity_m_s = np.zeros(3)
+        self._last = (t_s, head)

@@ -55,15 +55,22 @@ def _send_osc_head(live: Live, pos: tuple[float, float, float], n: int = 30) -> 
 
 
 async def _hold_head_until_in_range(live: Live, pos: tuple[float, float, float]) -> None:
-    """Keep the head still and tracked until the fighter has walked into range, in guard."""
+    """Keep the head still and tracked until the fighter has walked into range, in guard,
+    and the server says its planner is warm (a fighter walks in, 1.2 m in three steps, in
+    about 2 s: sooner than the start's warm-up plans can finish beside the tests)."""
     osc = SimpleUDPClient("127.0.0.1", live.osc_port)
+    base = f"http://127.0.0.1:{live.http_port}"
     async with httpx.AsyncClient() as http:
         for _ in range(400):
             osc.send_message("/tracker/head/pose", [*pos, 0.0, 0.0, 0.0, 1.0])
-            f = (await http.get(f"http://127.0.0.1:{live.http_port}/api/state")).json()["fighters"][
-                0
-            ]
-            if f["state"] == "guard" and f["distance_m"] is not None and f["distance_m"] < 1.0:
+            f = (await http.get(f"{base}/api/state")).json()["fighters"][0]
+            ready = (await http.get(f"{base}/api/health")).json()["planner_ready"]
+            if (
+                ready
+                and f["state"] == "guard"
+                and f["distance_m"] is not None
+                and f["distance_m"] < 1.0
+            ):
                 return
             await asyncio.sleep(0.02)
     raise AssertionError("the fighter never came into range")
