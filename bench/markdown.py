@@ -298,6 +298,15 @@ def soak(sk: R) -> str:
     )
 
 
+def soak_100(sk: R | None) -> str:
+    if sk is None:
+        return ""
+    return (
+        "\nAt issue 14's load, with a probe process (`sparring.bench.hiccup`) ticking beside "
+        "the server to show the machine's own stalls over the same window:\n\n" + soak(sk)
+    )
+
+
 def spar(sp: R | None) -> str:
     if sp is None:
         return "Not measured in this run (`sparring bench spar`).\n"
@@ -342,7 +351,7 @@ def report(r: dict[str, R], pngs: dict[str, str]) -> str:
         "## 5. The server: latency and jitter\n", server(r["latency"], r["serverlat"], pngs),
         "## 6. Fighters per tick at 60 Hz\n", fighters(r["fighters"], pngs["fighters"]),
         "## 7. Filmstrips\n", filmstrips(r["filmstrip"]),
-        "## 8. Soak\n", soak(r["soak"]),
+        "## 8. Soak\n", soak(r["soak"]), soak_100(r.get("soak_100")),
         "## 9. The user strikes back\n", spar(r.get("spar")),
         "## 10. Notes\n", NOTES,
     ]  # fmt: skip

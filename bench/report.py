@@ -54,6 +54,8 @@ class Settings:
     accuracy_orders: tuple[str, ...] = ORDERS
     workers: int = 2
     soak: bench_soak.Load = field(default_factory=bench_soak.Load)
+    # issue 14's loads: its tick targets are for 100 viewers (and 300)
+    soak_100: bench_soak.Load = field(default_factory=lambda: bench_soak.Load(viewers=100))
     spar: bench_spar.Settings = field(default_factory=bench_spar.Settings)
 
     @staticmethod
@@ -66,6 +68,8 @@ class Settings:
             accuracy_orders=("punch-left", "kick-right"), workers=2,
             soak=bench_soak.Load(seconds=1.0, viewers=2, slow=1, flood_pps=200.0, idle_s=0.5,
                                  warmup_s=0.5),
+            soak_100=bench_soak.Load(seconds=1.0, viewers=3, slow=1, flood_pps=200.0,
+                                     idle_s=0.5, warmup_s=0.5),
             spar=bench_spar.Settings(seconds=6.0, levels=(5,)),
         )  # fmt: skip
 
@@ -97,6 +101,7 @@ def sections(s: Settings, out: Path) -> dict[str, Callable[[], dict[str, Any]]]:
         "accuracy": lambda: accuracy.run(s.grid, s.characters, s.accuracy_orders, s.workers),
         "filmstrip": lambda: _filmstrips(out),
         "soak": lambda: _soak(s.soak),
+        "soak_100": lambda: _soak(s.soak_100),
         "spar": lambda: _spar(s.spar),
     }
 
