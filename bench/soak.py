@@ -282,7 +282,8 @@ async def _load(live: Remote, load: Load) -> Tally:
     tally.stop_s = time.monotonic()
     stop.set()
     await asyncio.gather(*tasks)
-    tally.flood, tally.probe = _flood_counts(flood), _probe_result(probe)
+    valid, junk = _printed(flood)
+    tally.flood, tally.probe = (int(valid), int(junk)), _printed(probe)
     return tally
 
 
@@ -309,16 +310,10 @@ def _start_probe(load: Load) -> subprocess.Popen[str]:
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
 
 
-def _probe_result(proc: subprocess.Popen[str]) -> dict[str, Any]:
+def _printed(proc: subprocess.Popen[str]) -> Any:
+    """What a helper process (the flood, the probe) printed as JSON once it ends."""
     out, _ = proc.communicate(timeout=30)
-    got: dict[str, Any] = json.loads(out)
-    return got
-
-
-def _flood_counts(proc: subprocess.Popen[str]) -> tuple[int, int]:
-    out, _ = proc.communicate(timeout=30)
-    valid, junk = json.loads(out)
-    return int(valid), int(junk)
+    return json.loads(out)
 
 
 def measure(load: Load) -> dict[str, Any]:

@@ -113,10 +113,11 @@ class HeadLead:
     def update(self, t_s: float, head_m: NDArray[np.float64]) -> None:
         """Take the head at ``t_s`` (``(3,)`` m); a gap over a second restarts from rest."""
         head = np.asarray(head_m, dtype=np.float64) * [1.0, 0.0, 1.0]
-        if self._last is not None and 0.0 < t_s - self._last[0] <= 1.0:
+        if self._last is not None:
             dt = t_s - self._last[0]
-            k = 1.0 - np.exp(-dt / VELOCITY_TAU_S)
-            self.velocity_m_s += k * ((head - self._last[1]) / dt - self.velocity_m_s)
-        elif self._last is None or t_s - self._last[0] > 1.0:
-            self.velocity_m_s = np.zeros(3)
+            if dt > 1.0:
+                self.velocity_m_s = np.zeros(3)
+            elif dt > 0.0:
+                k = 1.0 - np.exp(-dt / VELOCITY_TAU_S)
+                self.velocity_m_s += k * ((head - self._last[1]) / dt - self.velocity_m_s)
         self._last = (t_s, head)

@@ -24,8 +24,8 @@ from sparring.server.motion import ik, kinematics, quat
 from sparring.server.motion.skeleton import Skeleton
 
 Array = NDArray[np.float64]
-_KNEE_REST_POLE = np.array([0.0, 0.0, 1.0])  # the humanoid's knees point forward at rest
-_FOOT_FORWARD = np.array([0.0, 0.0, 1.0])
+KNEE_REST_POLE = np.array([0.0, 0.0, 1.0])  # the humanoid's knees point forward at rest
+FOOT_FORWARD = np.array([0.0, 0.0, 1.0])
 SIDES = ("Left", "Right")
 
 
@@ -33,6 +33,11 @@ def leg_joints(skel: Skeleton) -> NDArray[np.int64]:
     """``(2, 4)`` joint indices per side (left, right): hip (UpLeg), knee, ankle, ball."""
     parts = ("UpLeg", "Leg", "Foot", "ToeBase")
     return np.array([[skel.index(s + p) for p in parts] for s in SIDES], dtype=np.int64)
+
+
+def toe_tips(skel: Skeleton) -> NDArray[np.int64]:
+    """``(2,)`` the toe tip joints (left, right)."""
+    return np.array([skel.index(s + "ToeTip") for s in SIDES], dtype=np.int64)
 
 
 FK = tuple[Array, Array]  # (grot (J, 4), gpos (J, 3)) of one pose
@@ -47,7 +52,7 @@ def refresh_legs(skel: Skeleton, fk: FK, lrot: Array) -> FK:
     """``fk`` of a pose redone for the legs only, after ``lrot`` changed nothing but the
     legs (hip to toe tip, which have no other children): a few products, not a whole FK."""
     grot, gpos = fk[0].copy(), fk[1].copy()
-    chain = np.column_stack((leg_joints(skel), [skel.index(s + "ToeTip") for s in SIDES]))
+    chain = np.column_stack((leg_joints(skel), toe_tips(skel)))
     for j in chain.T:  # parents first, both sides at once
         parent = skel.parents[j]
         gpos[j] = gpos[parent] + quat.apply(grot[parent], skel.offsets_m[j])
@@ -73,7 +78,7 @@ def _pole(gpos: Array, legs: NDArray[np.int64], foot_grot: Array) -> Array:
     axis /= np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-12)
     off = (knee - hip) - np.sum((knee - hip) * axis, axis=-1, keepdims=True) * axis
     bent = np.linalg.norm(off, axis=-1, keepdims=True) > 1e-3
-    return np.where(bent, off, quat.apply(foot_grot, _FOOT_FORWARD))
+    return np.where(bent, off, quat.apply(foot_grot, FOOT_FORWARD))
 
 
 def place(
@@ -112,7 +117,7 @@ def place(
         _pole(gpos, legs, foot),
     )
     thigh, shin = ik.bone_rotations(
-        parent, off[legs[:, 1]], off[legs[:, 2]], _KNEE_REST_POLE,
+        parent, off[legs[:, 1]], off[legs[:, 2]], KNEE_REST_POLE,
         gpos[legs[:, 0]], sol.mid_m, sol.end_m,
     )  # fmt: skip
     shin_world = quat.mul(quat.mul(parent, thigh), shin)
@@ -130,7 +135,7 @@ def clear_toes(
     """``lrot`` with each toe bent up at the ball just enough that its tip is not under the
     floor (a foot held flat on a spot while the body turns can tip its toes into it);
     ``fk``: the pose's ``forward``, if already computed."""
-    tips = np.array([skel.index(s + "ToeTip") for s in SIDES])
+    tips = toe_tips(skel)
     balls = leg_joints(skel)[:, 3]
     out = lrot
     fk = forward(skel, root_m, lrot) if fk is None else fk

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sparring.server.motion import ik
+from sparring.server.motion.legs import FOOT_FORWARD, KNEE_REST_POLE, leg_joints, toe_tips
 from sparring.server.motion.skeleton import Skeleton
 
 Array = NDArray[np.float64]
@@ -51,11 +52,9 @@ def leg_index(skel: Skeleton) -> LegIndex:
     """The skeleton's ``LegIndex`` (computed once per skeleton)."""
     got = _INDEX.get(skel)
     if got is None:
-        legs = np.array([[skel.index(s + p) for p in ("UpLeg", "Leg", "Foot", "ToeBase")]
-                         for s in ("Left", "Right")], dtype=np.int64)  # fmt: skip
-        tips = np.array([skel.index(s + "ToeTip") for s in ("Left", "Right")], dtype=np.int64)
         offsets = np.ascontiguousarray(skel.offsets_m, dtype=np.float64)
-        got = LegIndex(np.asarray(skel.parents, dtype=np.int64), offsets, legs, tips)
+        parents = np.asarray(skel.parents, dtype=np.int64)
+        got = LegIndex(parents, offsets, leg_joints(skel), toe_tips(skel))
         _INDEX[skel] = got
     return got
 
@@ -246,9 +245,6 @@ def _bone_rotations(
 
 # -- the legs on their feet, the toes off the floor ------------------------------------
 
-_KNEE_REST_POLE = np.array([0.0, 0.0, 1.0])
-_FOOT_FORWARD = np.array([0.0, 0.0, 1.0])
-
 
 @_jit
 def _pole(gpos: Array, hip: int, knee: int, ankle: int, foot: Array) -> Array:
@@ -256,7 +252,7 @@ def _pole(gpos: Array, hip: int, knee: int, ankle: int, foot: Array) -> Array:
     axis = axis / max(np.sqrt(np.sum(axis * axis)), 1e-12)
     rel = gpos[knee] - gpos[hip]
     off = rel - np.sum(rel * axis) * axis
-    return off if np.sqrt(np.sum(off * off)) > 1e-3 else _apply(foot, _FOOT_FORWARD)
+    return off if np.sqrt(np.sum(off * off)) > 1e-3 else _apply(foot, FOOT_FORWARD)
 
 
 @_jit
@@ -288,7 +284,7 @@ def place(
         lower = np.sqrt(np.sum(offsets_m[ankle] ** 2))
         mid, end = _solve(gpos[hip], target, upper, lower, _pole(gpos, hip, knee, ankle, foot))
         thigh, shin = _bone_rotations(parent, offsets_m[knee], offsets_m[ankle],
-                                      _KNEE_REST_POLE, gpos[hip], mid, end)  # fmt: skip
+                                      KNEE_REST_POLE, gpos[hip], mid, end)  # fmt: skip
         out[hip], out[knee] = thigh, shin
         out[ankle] = _mul(_inv(_mul(_mul(parent, thigh), shin)), foot)
     return out

@@ -44,7 +44,7 @@ def smoothstep(x: NDArray[np.float64] | float) -> NDArray[np.float64]:
 
 def blend(a: Pose, b: Pose, weight_b: float) -> Pose:
     """``a`` cross-faded towards ``b`` by ``weight_b`` in [0, 1] (per joint slerp)."""
-    w = float(np.clip(weight_b, 0.0, 1.0))
+    w = min(max(float(weight_b), 0.0), 1.0)
     root = (1.0 - w) * a[0] + w * b[0]
     return root, slerp_pose(a[1], b[1], w)
 

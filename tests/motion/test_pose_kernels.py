@@ -8,20 +8,31 @@ footing hold for the fast path the tick uses.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 import pytest
 
 from sparring.server.motion import characters, legs, pose_kernels, quat
+from sparring.server.motion.sampling import Pose
 from sparring.server.motion.skeleton import Skeleton
 
 NAMES = sorted(characters.library())
 
 
-def _pose(skel: Skeleton, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    lrot = quat.normalize(
-        quat.identity((len(skel.names),)) + rng.normal(0, 0.3, (len(skel.names), 4)) * [1, 1, 1, 0]
-    )
-    return np.array([0.0, 0.9, 0.0]) + rng.normal(0, 0.05, 3), lrot
+def _poses(
+    name: str, seed: int, n: int
+) -> Iterator[tuple[Skeleton, pose_kernels.LegIndex, Pose, legs.FK]]:
+    """``n`` random poses of a character (every joint bent up to about 35 degrees), each
+    with the skeleton, its ``LegIndex`` and the reference forward kinematics."""
+    skel = characters.library()[name].skeleton
+    ix = pose_kernels.leg_index(skel)
+    rng = np.random.default_rng(seed)
+    bend = rng.normal(0, 0.3, (n, len(skel.names), 4)) * [1, 1, 1, 0]
+    roots = np.array([0.0, 0.9, 0.0]) + rng.normal(0, 0.05, (n, 3))
+    for root, b in zip(roots, bend, strict=True):
+        lrot = quat.normalize(quat.identity((len(skel.names),)) + b)
+        yield skel, ix, (root, lrot), legs.forward(skel, root, lrot)
 
 
 def _same_rot(a: np.ndarray, b: np.ndarray) -> None:
@@ -30,13 +41,8 @@ def _same_rot(a: np.ndarray, b: np.ndarray) -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_forward_and_refresh_equal_the_reference(name: str) -> None:
-    skel = characters.library()[name].skeleton
-    ix = pose_kernels.leg_index(skel)
-    rng = np.random.default_rng(1)
-    for _ in range(20):
-        root, lrot = _pose(skel, rng)
+    for skel, ix, (root, lrot), ref in _poses(name, 1, 20):
         grot, gpos = pose_kernels.forward(ix.parents, ix.offsets_m, root, lrot)
-        ref = legs.forward(skel, root, lrot)
         np.testing.assert_allclose(gpos, ref[1], atol=1e-12)
         _same_rot(grot, ref[0])
         bent = lrot.copy()
@@ -51,12 +57,8 @@ def test_forward_and_refresh_equal_the_reference(name: str) -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_place_equals_the_reference(name: str) -> None:
-    skel = characters.library()[name].skeleton
-    ix = pose_kernels.leg_index(skel)
     rng = np.random.default_rng(2)
-    for k in range(40):
-        root, lrot = _pose(skel, rng)
-        fk = legs.forward(skel, root, lrot)
+    for k, (skel, ix, (root, lrot), fk) in enumerate(_poses(name, 12, 40)):
         ball_now, foot_now = legs.feet_now(fk, skel)
         reach = 0.6 if k % 5 == 0 else 0.15  # one in five out of reach
         ball = ball_now + rng.normal(0, reach, (2, 3))
@@ -69,13 +71,9 @@ def test_place_equals_the_reference(name: str) -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_clear_toes_equals_the_reference(name: str) -> None:
-    skel = characters.library()[name].skeleton
-    ix = pose_kernels.leg_index(skel)
     rng = np.random.default_rng(3)
     lifted = 0
-    for _ in range(30):
-        root, lrot = _pose(skel, rng)
-        fk = legs.forward(skel, root, lrot)
+    for skel, ix, (root, lrot), fk in _poses(name, 13, 30):
         floor = float(np.max(fk[1][ix.tips, 1])) + rng.uniform(-0.05, 0.05)  # some under it
         got = pose_kernels.clear_toes(ix.parents, ix.offsets_m, ix.legs, ix.tips, lrot, *fk, floor)
         want = legs.clear_toes(skel, root, lrot, floor, fk=fk)
