@@ -319,6 +319,20 @@ def spar(sp: R | None) -> str:
     )
 
 
+def following(fo: R | None) -> str:
+    if fo is None:
+        return "Not measured in this run (`sparring bench follow`).\n"
+    res = fo["result"]
+    return (
+        f"`sparring bench follow`: each character follows the synthetic user (walking, "
+        f"circling, dodging) for {res['settings']['seconds']:g} s in simulated time, an order "
+        "every 2.5 s, its strikes from each database; read from what the world played with "
+        "forward kinematics; band and facing are shares of the time not striking, after the "
+        f"first 3 s (raw in following.json):\n\n```\n{fo['table']}\n```\n\n"
+        f"![floor paths]({res['pngs']['paths']})\n\n![the fastest turn]({res['pngs']['turn']})\n"
+    )
+
+
 NOTES = """- The paper's search ran in a separate process and handed the motion over as a BVH file
   on disk (most of its 40 ms); here the search runs in the planning thread and the hand-off
   is in memory, so "order -> search starts" is a thread hand-off and "motion hand-off" is
@@ -353,6 +367,7 @@ def report(r: dict[str, R], pngs: dict[str, str]) -> str:
         "## 7. Filmstrips\n", filmstrips(r["filmstrip"]),
         "## 8. Soak\n", soak(r["soak"]), soak_100(r.get("soak_100")),
         "## 9. The user strikes back\n", spar(r.get("spar")),
-        "## 10. Notes\n", NOTES,
+        "## 10. Following the user\n", following(r.get("following")),
+        "## 11. Notes\n", NOTES,
     ]  # fmt: skip
     return "\n".join(parts)

@@ -21,7 +21,16 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from sparring.bench import accuracy, fighters, filmstrip, markdown, plots, serverlat, stats
+from sparring.bench import (
+    accuracy,
+    fighters,
+    filmstrip,
+    following,
+    markdown,
+    plots,
+    serverlat,
+    stats,
+)
 from sparring.bench import adapt as bench_adapt
 from sparring.bench import latency as bench_latency
 from sparring.bench import search as bench_search
@@ -57,6 +66,7 @@ class Settings:
     # issue 14's loads: its tick targets are for 100 viewers (and 300)
     soak_100: bench_soak.Load = field(default_factory=lambda: bench_soak.Load(viewers=100))
     spar: bench_spar.Settings = field(default_factory=bench_spar.Settings)
+    following: following.Settings = field(default_factory=following.Settings)
 
     @staticmethod
     def tiny() -> Settings:
@@ -71,6 +81,7 @@ class Settings:
             soak_100=bench_soak.Load(seconds=1.0, viewers=3, slow=1, flood_pps=200.0,
                                      idle_s=0.5, warmup_s=0.5),
             spar=bench_spar.Settings(seconds=6.0, levels=(5,)),
+            following=following.Settings(seconds=5.0, characters=("kid",)),
         )  # fmt: skip
 
 
@@ -103,6 +114,7 @@ def sections(s: Settings, out: Path) -> dict[str, Callable[[], dict[str, Any]]]:
         "soak": lambda: _soak(s.soak),
         "soak_100": lambda: _soak(s.soak_100),
         "spar": lambda: _spar(s.spar),
+        "following": lambda: _following(s.following, out),
     }
 
 
@@ -116,6 +128,12 @@ def _spar(settings: bench_spar.Settings) -> dict[str, Any]:
     """``sparring bench spar`` (its own lines in the report, as it prints them)."""
     r = bench_spar.run(settings)
     return {"result": r, "table": bench_spar.table(r)}
+
+
+def _following(settings: following.Settings, out: Path) -> dict[str, Any]:
+    """``sparring bench follow`` (its table as it prints it; its plots drawn meanwhile)."""
+    r = following.run(settings, following.DEFAULT_MOCAP, out)
+    return {"result": r, "table": following.table(r)}
 
 
 def _git(*args: str) -> str:

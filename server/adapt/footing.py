@@ -6,14 +6,25 @@ finds them). A foot that becomes planted is anchored where its ball is in the wo
 the clip keeps it planted the foot stays there, ball and heel, whatever the clip, the
 cross-fade between clips or the turn of a step does to the rest of the body
 (``motion.legs.place``). When the clip lifts the foot, the difference between the spot and
-where the clip has the foot decays over ``RELEASE_S`` (inertialisation: the foot follows the
-clip's own motion at once, plus a fading offset), so nothing pops and nothing lags.
+where the clip has the foot decays (inertialisation: the foot follows the clip's own motion
+at once, plus a fading offset), so nothing pops and nothing lags. It decays over
+``RELEASE_SHARE`` of the swing when the clip says how long the swing is (``swing_s``), at
+least ``RELEASE_S``: a foot leaving a stance that differs from the clip's (a step out of a
+strike) then catches up over the swing and lands as still as the clip's, where decaying in
+0.1 s whipped it across and set it down sliding.
 
 In the guard, a foot standing further than ``SETTLE_M`` from where the guard puts it, or
 turned more than ``SETTLE_RAD`` from it, takes a settling step there, lifted
 ``SETTLE_LIFT_M``, ``SETTLE_S`` long, one foot at a time: a strike that ended in another
 stance, a step that turned the body or a change of character never leaves the feet gliding
-into the guard. Pure state and arrays; time is ``now_s``.
+into the guard.
+
+A step stretched ``k`` times its clip's length (``apply``'s ``stretch``: the body travels
+``k`` times as far) carries each swinging foot ``k`` times as far too: the foot's offset from
+the root, horizontally, changes ``k`` times as much as in the clip from where it lifted. Its
+world velocity is then ``k`` times the clip's, so it touches down as still as the clip's foot;
+the clip's own foot under a stretched root would land sliding at ``(k - 1)`` times the root's
+speed. Pure state and arrays; time is ``now_s``.
 """
 
 from __future__ import annotations
@@ -31,6 +42,8 @@ from sparring.server.motion.skeleton import Skeleton
 Array = NDArray[np.float64]
 Pose = tuple[Array, Array]
 RELEASE_S = 0.1
+RELEASE_SHARE = 0.7
+LIFT_SHARE = 0.25  # ... its first quarter lifting the foot where it stood, not sliding it
 SETTLE_M = 0.06
 SETTLE_RAD = np.radians(12.0)
 SETTLE_S = 0.28
@@ -40,6 +53,10 @@ SETTLE_LIFT_M = 0.06
 TOE_FLOOR_M = humanoid.TOE_BASE_HEIGHT_M
 BALL_FLOOR_M = humanoid.TOE_BASE_HEIGHT_M  # a planted ball's height: on the floor
 LAND_S = 0.08  # a foot planted above (or under) the floor reaches it in this time
+#: A held foot's leg straightens at most this far; past it the hips come down (at most
+#: ``MAX_DROP_M``), as a person's do in a long stride, rather than the foot being dragged.
+REACH_SHARE = 0.985
+MAX_DROP_M = 0.06
 
 
 def contacts(motion: Motion) -> NDArray[np.bool_]:
@@ -56,6 +73,16 @@ def planted_at(flags: NDArray[np.bool_], t_s: float, frame_time_s: float, loop: 
     return flags[k]
 
 
+def until_planted(flags: NDArray[np.bool_], t_s: float, frame_time_s: float) -> Array:
+    """``(2,)`` clip seconds from ``t_s`` until each foot is next planted in ``flags``
+    ``(F, 2)`` (0 if it is now; the clip's end if it never is)."""
+    n = flags.shape[0]
+    k = min(max(round(t_s / frame_time_s), 0), n - 1)
+    ahead = flags[k:]
+    first = np.where(ahead.any(axis=0), np.argmax(ahead, axis=0), n - k)
+    return np.asarray(first * frame_time_s, dtype=np.float64)
+
+
 @dataclass
 class _Foot:
     spot: Pose | None = None  # the planted ball (m) and foot rotation, world
@@ -66,6 +93,8 @@ class _Foot:
     settling: bool = False
     touched_m: float = humanoid.TOE_BASE_HEIGHT_M  # the ball's height when it was planted
     planted_s: float = 0.0
+    lifted_rel: Array | None = None  # in a stretched step: the swing's offset from the root
+    release_s: float = RELEASE_S  # how long the offset takes to decay, once the foot left
 
     def plant(self, at: Pose, now_s: float) -> None:
         """Hold the foot from now on where it is; its ball eases down onto the floor (a
@@ -83,18 +112,20 @@ class _Foot:
         )
         return ball, self.spot[1]
 
-    def leave(self, free: Pose, now_s: float, settling: bool) -> None:
-        """Start leaving the spot for where the clip has the foot (``free``)."""
+    def leave(self, free: Pose, now_s: float, settling: bool, swing_s: float = 0.0) -> None:
+        """Start leaving the spot for where the clip has the foot (``free``), the clip
+        planting it again ``swing_s`` later (0: not known)."""
         self.spot = self.held(now_s)
         rot = quat.mul(self.spot[1], quat.inv(free[1]))
         self.offset, self.moved_s, self.settling = (self.spot[0] - free[0], rot), now_s, settling
+        self.release_s = SETTLE_S if settling else max(RELEASE_S, RELEASE_SHARE * swing_s)
         self.left, self.spot, self.landing = self.spot, None, None
 
     def target(self, free: Pose, now_s: float) -> Pose:
         """Ball and foot rotation this tick, given where the clip has them (``free``)."""
         if self.offset is None:
             return self.held(now_s)
-        u = (now_s - self.moved_s) / (SETTLE_S if self.settling else RELEASE_S)
+        u = (now_s - self.moved_s) / self.release_s
         s = sampling.smoothstep(u)
         if self.settling and self.left is not None:  # a step: from the spot to the stance
             # lifted first, carried across in the middle three fifths, set down last
@@ -106,6 +137,9 @@ class _Foot:
             pos[1] += SETTLE_LIFT_M * np.sin(np.pi * min(max(u, 0.0), 1.0))
             return pos, quat.slerp(self.left[1], to[1], np.asarray(across))
         pos = free[0] + (1.0 - s) * self.offset[0]
+        if self.release_s > RELEASE_S:  # a known swing: up with the clip first, then across
+            across = sampling.smoothstep((u - LIFT_SHARE) / (1.0 - LIFT_SHARE))
+            pos[[0, 2]] = free[0][[0, 2]] + (1.0 - across) * self.offset[0][[0, 2]]
         rot = quat.slerp(self.offset[1], quat.identity(), np.asarray(s))
         return pos, quat.mul(rot, free[1])
 
@@ -115,14 +149,29 @@ class Footing:
 
     def __init__(self) -> None:
         self._feet = (_Foot(), _Foot())
+        self.legs_m = np.zeros((2, 4, 3))  # hip, knee, ankle, ball per side, last pose (m)
 
     def reset(self) -> None:
         """Forget the spots (the fighter was placed elsewhere)."""
         self._feet = (_Foot(), _Foot())
 
-    def apply(self, skel: Skeleton, pose: Pose, planted: Array, now_s: float, settle: bool) -> Pose:
+    def apply(
+        self,
+        skel: Skeleton,
+        pose: Pose,
+        planted: Array,
+        now_s: float,
+        settle: bool,
+        stretch: float = 1.0,
+        swing_s: Array | None = None,
+        lower_hips: bool = False,
+    ) -> Pose:
         """The pose with its legs on the feet; ``planted`` ``(2,)`` from the clip;
-        ``settle``: the clip is the guard, so feet out of its stance may step into it."""
+        ``settle``: the clip is the guard, so feet out of its stance may step into it;
+        ``stretch``: the clip is a step ``stretch`` times as long as its own; ``swing_s``
+        ``(2,)``: how long until the clip plants each foot (s; ``until_planted``);
+        ``lower_hips``: the hips may come down for a held foot out of reach (not in an
+        adapted strike, whose root is solved with its strike point)."""
         root, lrot = (np.ascontiguousarray(a, dtype=np.float64) for a in pose)
         ix = pose_kernels.leg_index(skel)
         bones = (ix.parents, ix.offsets_m, ix.legs)
@@ -131,17 +180,35 @@ class Footing:
         ball_m, foot_q = free_m.copy(), free_q.copy()
         weight = np.zeros(2)
         for side, foot in enumerate(self._feet):
-            free = (free_m[side], free_q[side])
+            carried = _swing(foot, bool(planted[side]), free_m[side] - root, stretch)
+            free = (free_m[side] + carried, free_q[side])
             may_settle = settle and not self._feet[1 - side].settling
-            if self._advance(foot, bool(planted[side]), free, now_s, may_settle):
+            swing = 0.0 if swing_s is None else float(swing_s[side])
+            if self._advance(foot, bool(planted[side]), free, now_s, may_settle, swing):
                 (ball_m[side], foot_q[side]), weight[side] = foot.target(free, now_s), 1.0
+            elif carried.any():
+                ball_m[side], weight[side] = free[0], 1.0
+        drop = _hips_drop(ix, gpos, ball_m, foot_q, weight) if lower_hips else 0.0
+        if drop > 0.0:
+            root = root - [0.0, drop, 0.0]
+            grot, gpos = pose_kernels.forward(ix.parents, ix.offsets_m, root, lrot)
         if weight.any():
             lrot = pose_kernels.place(*bones, lrot, ball_m, foot_q, weight, grot, gpos)
             grot, gpos = pose_kernels.refresh_legs(*bones, ix.tips, grot, gpos, lrot)
+        self.legs_m = gpos[ix.legs]
         return root, pose_kernels.clear_toes(*bones, ix.tips, lrot, grot, gpos, TOE_FLOOR_M)
 
+    def reach(self, skel: Skeleton) -> Array:
+        """``(2,)`` each leg's hip-to-ankle distance over its length in the last pose
+        ``apply`` gave (1: straight; a held foot past about 0.97 is being dragged)."""
+        ix = pose_kernels.leg_index(skel)
+        bone = np.linalg.norm(ix.offsets_m[ix.legs[:, 1:3]], axis=-1).sum(axis=1)
+        return np.asarray(np.linalg.norm(self.legs_m[:, 2] - self.legs_m[:, 0], axis=-1) / bone)
+
     @staticmethod
-    def _advance(f: _Foot, planted: bool, free: Pose, now_s: float, settle: bool) -> bool:
+    def _advance(
+        f: _Foot, planted: bool, free: Pose, now_s: float, settle: bool, swing_s: float
+    ) -> bool:
         """One foot's state this tick; True while it is held or on its way somewhere."""
         if f.settling:
             if now_s - f.moved_s < SETTLE_S:
@@ -156,11 +223,43 @@ class Footing:
                 f.leave(free, now_s, settling=True)
             return True
         if f.spot is not None:
-            f.leave(free, now_s, settling=False)
-        if f.offset is not None and now_s - f.moved_s < RELEASE_S:
+            f.leave(free, now_s, settling=False, swing_s=swing_s)
+        if f.offset is not None and now_s - f.moved_s < f.release_s:
             return True
         f.offset = None
         return False
+
+
+def _hips_drop(
+    ix: pose_kernels.LegIndex, gpos: Array, ball_m: Array, foot_q: Array, weight: Array
+) -> float:
+    """How far (m) to lower the root so that each fully held foot's ankle is within
+    ``REACH_SHARE`` of its leg's length from the hip; ``gpos`` ``(J, 3)`` the pose's joints."""
+    drop = 0.0
+    room = min((gpos[ix.legs[side, 3], 1] - BALL_FLOOR_M for side in range(2)
+                if weight[side] < 1.0), default=MAX_DROP_M)  # a free foot stays above the floor
+    for side in np.flatnonzero(weight >= 1.0):
+        hip, knee, ankle, ball = ix.legs[side]
+        ankle_m = ball_m[side] - quat.apply(foot_q[side], ix.offsets_m[ball])
+        reach = REACH_SHARE * float(np.linalg.norm(ix.offsets_m[[knee, ankle]], axis=1).sum())
+        d = ankle_m - gpos[hip]
+        across = reach**2 - d[0] ** 2 - d[2] ** 2
+        need = -d[1] - np.sqrt(across) if across > 0.0 else MAX_DROP_M
+        drop = max(drop, float(need))
+    return max(min(drop, MAX_DROP_M, float(room)), 0.0)
+
+
+def _swing(f: _Foot, planted: bool, rel_m: Array, stretch: float) -> Array:
+    """``(3,)`` what a stretched step adds to a swinging foot: ``stretch - 1`` times the
+    horizontal change of its offset from the root (``rel_m``) since it lifted."""
+    if f.lifted_rel is None:
+        if planted or stretch == 1.0:
+            return np.zeros(3)
+        f.lifted_rel = rel_m * [1.0, 0.0, 1.0]
+    carried = (stretch - 1.0) * (rel_m * [1.0, 0.0, 1.0] - f.lifted_rel)
+    if planted:  # it lands where it was carried to, and is held there
+        f.lifted_rel = None
+    return carried
 
 
 def _out_of_stance(spot: Pose, free: Pose) -> bool:

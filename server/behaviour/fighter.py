@@ -19,13 +19,19 @@ from numpy.typing import NDArray
 
 from sparring.server.adapt import footing
 from sparring.server.behaviour import locomotion
-from sparring.server.behaviour.clips import ClipLibrary, anchored, on_character, root_travel_m
+from sparring.server.behaviour.clips import (
+    ClipLibrary,
+    anchored,
+    leg_ratio,
+    on_character,
+    root_travel_m,
+)
 from sparring.server.behaviour.covering import Cover
 from sparring.server.behaviour.layering import UpperLayer, upper_body
 from sparring.server.behaviour.strike import StrikePlan
 from sparring.server.behaviour.tracking import HeadState
 from sparring.server.defence import choose, react
-from sparring.server.motion import kinematics, quat, sampling
+from sparring.server.motion import kinematics, legs, quat, sampling
 from sparring.server.motion.characters import Character
 from sparring.server.motion.motion import Motion
 
@@ -40,6 +46,18 @@ STEP_TURN_SHARE = 0.4  # a step turns the body in its first 40 %: over all of it
 TURN_DEADBAND_RAD = np.deg2rad(3.0)
 CHARACTER_FADE_S = 0.35  # cross-fade when the body changes
 DEFENCE_FADE_S = 0.05  # defences start from the guard, and a block is in place in 0.13 s
+#: A forward or backward step is stretched to the length wanted, within these shares of
+#: its clip's; while it runs after a user still walking, its stretch changes at most this fast.
+STRETCH = (0.5, 1.5)
+RESTRETCH_PER_S = 1.0
+RESTRETCH_UNTIL = 0.7  # ... and only in the first 70 % of the step, before its feet land
+REACH_LIMIT = 0.95  # ... nor so as to straighten a planted foot's leg further than this
+#: A strike's recovery is cut short by a step once its contact is this far behind and both
+#: its feet are down, if the user has moved out of reach meanwhile (``_step_out``).
+STEP_OUT_AFTER_S = 0.25
+#: A step with both feet down this far through its clip gives way to the next one when the
+#: user is still out of reach: the rest only settles the hips over the feet (15 % of the way).
+CHAIN_AT = 0.7
 
 
 class State(StrEnum):
@@ -62,6 +80,18 @@ class _Playing:
     plan: StrikePlan | None = None
     contact_done: bool = False
     rate: float = 1.0  # clip seconds per second (a step hurried after a user moving off)
+    stretch: float | None = None  # a forward or backward step's length over its clip's
+
+    def k(self) -> float:
+        """How much longer than its clip the root's path on the floor is."""
+        return 1.0 if self.stretch is None else self.stretch
+
+    def restretch(self, now_s: float, stretch: float) -> None:
+        """Go on ``stretch`` times as far as the clip from where the root is now (no jump)."""
+        floor = sampling.at_time(self.motion, self.t(now_s))[0] * [1.0, 0.0, 1.0]
+        turn = quat.yaw_rotation(self.yaw0_rad)
+        self.origin_m = self.origin_m + quat.apply(turn, (self.k() - stretch) * floor)
+        self.stretch = stretch
 
     def t(self, now_s: float) -> float:
         """Time into the clip (its own seconds)."""
@@ -87,7 +117,7 @@ class _Playing:
     def end_m(self) -> NDArray[np.float64]:
         """``(3,)`` where the clip leaves the fighter's root: its travel from ``origin_m``."""
         return self.origin_m + quat.apply(
-            quat.yaw_rotation(self.yaw0_rad), root_travel_m(self.motion)
+            quat.yaw_rotation(self.yaw0_rad), self.k() * root_travel_m(self.motion)
         )
 
 
@@ -119,6 +149,7 @@ class Fighter:
         self.footing = footing.Footing()
         self._lead = locomotion.HeadLead()  # how fast the user walks, for the steps
         self._turned_s = now_s
+        self._stretched_s = now_s
         self._contacts: dict[int, tuple[Motion, NDArray[np.bool_]]] = {}
         self._flinch: tuple[float, NDArray[np.float64], str] | None = None  # (t_s, push, zone)
         self._cover: Cover | None = None  # a block's arm fitted to the strike's path
@@ -135,12 +166,19 @@ class Fighter:
         return self._cache[key]
 
     def _start(
-        self, name: str, now_s: float, yaw1: float, *, fade: bool = True, kind: str | None = None
+        self,
+        name: str,
+        now_s: float,
+        yaw1: float,
+        *,
+        fade: bool = True,
+        kind: str | None = None,
     ) -> _Playing:
         kind = kind or ("guard" if name == "guard" else "step")
         if fade:
             self._fade_from_last(now_s, DEFENCE_FADE_S if kind == "defence" else FADE_S)
-        return _Playing(kind, self.clip_motion(name), now_s, self.root_m.copy(), self.yaw_rad, yaw1)
+        motion = self.clip_motion(name)
+        return _Playing(kind, motion, now_s, self.root_m.copy(), self.yaw_rad, yaw1)
 
     def _fade_from_last(
         self, now_s: float, duration_s: float, base: sampling.Pose | None = None
@@ -178,6 +216,10 @@ class Fighter:
             self._finish(now_s)
             if p.kind == "strike":
                 happened.append("strike_end")
+        elif not hold and self._step_out(now_s, head):
+            happened.append("strike_end")
+        elif not hold and self._chains(now_s, head):
+            self._finish(now_s)
         if self.playing.kind == "guard" and not hold:
             self._locomote(now_s, head)
         elif self.playing.kind == "step" and head.tracking == "ok" and head.pos_m is not None:
@@ -201,20 +243,74 @@ class Fighter:
             self.root_m, self.yaw_rad, head.pos_m, self.character.height_m
         )
         if choice.step is not None:
-            self.playing = self._start(choice.step, now_s, choice.yaw_rad)
-            self.playing.rate = max(choice.rate, self._keeping_up(self.playing))
-            self.state = State.MOVING
+            self._begin_step(choice, now_s)
         else:
             self.state = State.GUARD
             self._turn_in_place(now_s, head.pos_m)
 
-    def _keeping_up(self, p: _Playing) -> float:
+    def _step_out(self, now_s: float, head: HeadState) -> bool:
+        """Step after the user from a strike's recovery, its arm or leg coming back to guard
+        over the step's cross-fade, rather than finish the recovery in place (0.6 s or more):
+        waiting it out was most of the time the user spent out of the band (5-9 % of a minute
+        against 1-3 % for everything else). The step starts from where the feet stand."""
+        p = self.playing
+        if p.kind != "strike" or not p.contact_done or p.plan is None or head.pos_m is None:
+            return False
+        since_s = p.t(now_s) - p.plan.contact_frame * p.motion.frame_time_s
+        if head.tracking != "ok" or since_s < STEP_OUT_AFTER_S or not self.planted(now_s).all():
+            return False
+        place = self._stance_place(now_s)
+        h = self.character.height_m
+        choice = locomotion.choose_step(place, self.yaw_rad, head.pos_m, h)
+        if choice.step is None or choice.length_m is None:
+            return False
+        self.root_m = place
+        self._begin_step(choice, now_s)
+        return True
+
+    def _begin_step(self, choice: locomotion.StepChoice, now_s: float) -> None:
+        assert choice.step is not None
+        self.playing = self._start(choice.step, now_s, choice.yaw_rad)
+        self.playing.stretch = self._stretch(self.playing, choice.length_m)
+        self.playing.rate = self._pace(choice.rate, self.playing)
+        self._stretched_s = now_s
+        self.state = State.MOVING
+
+    def _chains(self, now_s: float, head: HeadState) -> bool:
+        """Whether the running step is far enough through, both feet down, for the next step
+        (forward or back, chosen from where this one ends) to start now."""
+        p = self.playing
+        if p.kind != "step" or head.tracking != "ok" or head.pos_m is None:
+            return False
+        if p.t(now_s) < CHAIN_AT * p.motion.duration_s or not self.planted(now_s).all():
+            return False
+        h = self.character.height_m
+        return locomotion.choose_step(p.end_m(), p.yaw(now_s), head.pos_m, h).length_m is not None
+
+    def _stance_place(self, now_s: float) -> NDArray[np.float64]:
+        """``(3,)`` where the fighter's root stands in the guard over its feet as shown now."""
+        skel = self.character.skeleton
+        balls = legs.leg_joints(skel)[:, 3]
+        guard = self.clip_motion("guard")
+        rest = kinematics.pose_positions(skel, guard.root_pos_m[0], guard.lrot[0])
+        offset = guard.root_pos_m[0] - rest[balls].mean(axis=0)  # root from the feet, +Z facing
+        shown = self._joints_in(self._shown_pose(now_s))[balls].mean(axis=0)
+        place = shown + quat.apply(quat.yaw_rotation(self.yaw_rad), offset)
+        return place * [1.0, 0.0, 1.0]
+
+    def _pace(self, rate: float, p: _Playing) -> float:
+        """How fast to play the step ``p`` chosen at ``rate`` (for the actor's legs): at the
+        character's own cadence, and keeping up with the user."""
+        k = locomotion.cadence(leg_ratio(self.library.actor, self.character))
+        return max(rate * k, self._keeping_up(p, locomotion.MAX_STEP_RATE * k))
+
+    def _keeping_up(self, p: _Playing, most: float) -> float:
         """The pace at which the step's clip carries the fighter as fast as the user walks
-        (with a fifth to spare), at most ``locomotion.MAX_STEP_RATE``."""
-        travel_m = float(np.linalg.norm(root_travel_m(p.motion)[[0, 2]]))
+        (with a fifth to spare), at most ``most``."""
+        travel_m = p.k() * float(np.linalg.norm(root_travel_m(p.motion)[[0, 2]]))
         speed_m_s = float(np.linalg.norm(self._lead.velocity_m_s))
         need = 1.2 * speed_m_s * p.motion.duration_s / max(travel_m, 1e-3)
-        return min(need, locomotion.MAX_STEP_RATE)
+        return min(need, most)
 
     def _steer_step(self, now_s: float, head_m: NDArray[np.float64]) -> None:
         """A step ends facing the user where the user is now, not where they were when it
@@ -222,6 +318,51 @@ class Fighter:
         follows them at the guard's turning rate. Its path is the clip's, from its start."""
         p = self.playing
         p.yaw1_rad += self._turn_towards(now_s, head_m, p.end_m(), p.yaw1_rad)
+        if p.stretch is not None and p.t(now_s) < RESTRETCH_UNTIL * p.motion.duration_s:
+            self._restretch(now_s, head_m)
+
+    def _stretch(self, p: _Playing, length_m: float | None) -> float | None:
+        """The stretch that makes the step ``p`` go ``length_m`` (None: not stretched)."""
+        travel_m = float(np.linalg.norm(root_travel_m(p.motion)[[0, 2]]))
+        if length_m is None or travel_m < 1e-3:
+            return None
+        return min(max(length_m / travel_m, STRETCH[0]), STRETCH[1])
+
+    def _restretch(self, now_s: float, head_m: NDArray[np.float64]) -> None:
+        """Lengthen or shorten a running step after a user still walking, so that it ends
+        with them at the band's middle, its stretch changing at most ``RESTRETCH_PER_S``."""
+        p = self.playing
+        assert p.stretch is not None
+        end = p.end_m()
+        to_user = (np.asarray(head_m, dtype=np.float64) - end) * [1.0, 0.0, 1.0]
+        distance = float(np.linalg.norm(to_user))
+        travel = quat.apply(quat.yaw_rotation(p.yaw0_rad), root_travel_m(p.motion))
+        length = float(np.linalg.norm(travel))
+        if distance < 1e-6 or length < 1e-3:
+            return
+        mid = float(np.mean(locomotion.band_m(self.character.height_m)))
+        along = float(np.dot(travel / length, to_user / distance))
+        want = p.stretch + (distance - mid) * along / length
+        step = RESTRETCH_PER_S * min(max(now_s - self._stretched_s, 0.0), 1.0 / 30.0)
+        self._stretched_s = now_s
+        low, high = self._stretch_room(now_s, travel)
+        want = min(max(want, p.stretch - step * low, STRETCH[0]), p.stretch + step * high,
+                   STRETCH[1])  # fmt: skip
+        p.restretch(now_s, want)
+
+    def _stretch_room(self, now_s: float, travel_m: NDArray[np.float64]) -> tuple[float, float]:
+        """Whether the running step may be shortened and lengthened (1) or not (0): not in the
+        way that would carry the hips further from a planted foot whose leg is nearly
+        straight (``REACH_LIMIT``), which would drag it (a held foot slid 1 cm so)."""
+        low = high = 1.0
+        reach = self.footing.reach(self.character.skeleton)
+        planted = self.planted(now_s)
+        for side in range(2):
+            if planted[side] and reach[side] > REACH_LIMIT:
+                hip, ball = self.footing.legs_m[side, 0], self.footing.legs_m[side, 3]
+                behind = float(np.dot(ball - hip, travel_m)) < 0.0
+                high, low = (0.0, low) if behind else (high, 0.0)
+        return low, high
 
     def _turn_in_place(self, now_s: float, head_m: NDArray[np.float64]) -> None:
         """Face the user a little more this tick (the guard turns about the fighter's root)."""
@@ -420,7 +561,8 @@ class Fighter:
                 self.state, self._cover = State.GUARD, None
                 return
             self.playing = _Playing(p.kind, self.clip_motion(name), p.start_s, p.origin_m,
-                                    p.yaw0_rad, p.yaw1_rad, rate=p.rate)  # fmt: skip
+                                    p.yaw0_rad, p.yaw1_rad, rate=p.rate,
+                                    stretch=p.stretch)  # fmt: skip
 
     def _clip_name_of(self, p: _Playing) -> str | None:
         return next((k[0] for k, m in self._cache.items() if m is p.motion), None)
@@ -439,6 +581,9 @@ class Fighter:
             self._planted(p, now_s),
             now_s,
             settle=p.kind == "guard",
+            stretch=p.k(),
+            swing_s=None if p.kind == "strike" else self._swing_s(p, now_s),
+            lower_hips=p.kind in ("guard", "step"),
         )
         layered = self._layer is not None and now_s < self._layer.end_s
         if self._layer is not None:
@@ -464,6 +609,14 @@ class Fighter:
     def planted(self, now_s: float) -> NDArray[np.float64]:
         """``(2,)`` whether the playing clip has the left and right foot planted now."""
         return self._planted(self.playing, now_s)
+
+    def _swing_s(self, p: _Playing, now_s: float) -> NDArray[np.float64] | None:
+        """``(2,)`` seconds until the clip plants each foot (None for the looping guard)."""
+        if p.kind == "guard":
+            return None
+        self._planted(p, now_s)  # the contacts, cached
+        flags = self._contacts[id(p.motion)][1]
+        return footing.until_planted(flags, p.t(now_s), p.motion.frame_time_s) / p.rate
 
     def _planted(self, p: _Playing, now_s: float) -> NDArray[np.float64]:
         key = id(p.motion)
@@ -493,7 +646,7 @@ class Fighter:
         lrot = lrot.copy()
         lrot[0] = quat.mul(r, lrot[0])
         world = p.origin_m + quat.apply(
-            r if p.kind != "step" else quat.yaw_rotation(p.yaw0_rad), root * [1, 0, 1]
+            r if p.kind != "step" else quat.yaw_rotation(p.yaw0_rad), root * [p.k(), 0, p.k()]
         )
         world[1] = root[1]
         return world, lrot

@@ -16,12 +16,17 @@ BAND_H = (0.36, 0.58)  # striking band, as fractions of the character's height
 FACE_TOLERANCE_RAD = np.deg2rad(20.0)
 START_DISTANCE_M = 2.0  # the paper: the fighter starts 2 m in front of the user
 # Steps are played faster than their clips: the built-in ones take 1.13 s for 0.3 m, a
-# fighter's step 0.3-0.6 s (here 0.9 s at the least urgent, 0.57 s at the most). Faster
-# still (up to 2.5 times) kept a walking user in the band no more often, and a block
-# raised over such a step was carried off its aim (8 of 12 stepping blocks held, not 10).
+# fighter's step 0.3-0.6 s (here 0.9 s at the least urgent, 0.57 s at the most; the
+# character's cadence scales both). Up to 2.5 times kept the user in the band a little more
+# often (0.93 against 0.92 over four minutes), but put the pelvis at 3.0-3.5 m/s, past the
+# 2.5-2.6 m/s of ACCAD's quick and super-fast advances; at 2, 2.1-2.3 m/s.
 MIN_STEP_RATE = 1.25
 MAX_STEP_RATE = 2.0
 LEAD_S = 0.0  # steps are chosen for where the user will be this much later
+#: A step starts once the user is this share of the band's half-width off its middle, and
+#: is as long as it takes to bring them back to the middle: stepping only once the user had
+#: left the band, the fighter spent its whole step (0.6-0.9 s) outside it.
+TRIGGER_SHARE = 0.5
 VELOCITY_TAU_S = 0.15  # the user's velocity, smoothed over about this long
 
 
@@ -33,6 +38,7 @@ class StepChoice:
     step: str | None
     yaw_rad: float
     rate: float = 1.0
+    length_m: float | None = None  # how far to step (None: as far as the clip goes)
 
 
 def heading_to(from_m: NDArray[np.float64], to_m: NDArray[np.float64]) -> float:
@@ -62,11 +68,11 @@ def choose_step(
     face = heading_to(root_m, head_m)
     turn = wrap_rad(face - yaw_rad)
     near, far = band_m(height_m)
-    out = max(distance - far, near - distance) / (0.5 * (far - near))  # > 0: out of the band
-    if distance > far:
-        return StepChoice("step-forward", face, step_rate(out))
-    if distance < near:
-        return StepChoice("step-back", face, step_rate(out))
+    half, mid = 0.5 * (far - near), 0.5 * (far + near)
+    out = max(distance - far, near - distance) / half  # > 0: out of the band
+    if abs(distance - mid) > TRIGGER_SHARE * half:
+        step = "step-forward" if distance > mid else "step-back"
+        return StepChoice(step, face, step_rate(out), abs(distance - mid))
     if abs(turn) > FACE_TOLERANCE_RAD:
         # Circle round the user: a step to the side the user went, turning meanwhile.
         side = "step-left" if turn > 0 else "step-right"
@@ -79,6 +85,13 @@ def step_rate(urgency: float) -> float:
     facing, up to ``MAX_STEP_RATE`` for one half a band width out, or twice the tolerance
     off (``urgency`` 1): a user walking off is followed, not watched leaving."""
     return MIN_STEP_RATE + (MAX_STEP_RATE - MIN_STEP_RATE) * min(max(urgency, 0.0), 1.0)
+
+
+def cadence(leg_ratio: float) -> float:
+    """How much faster than its clip a character with legs ``leg_ratio`` times the actor's
+    steps (dynamic similarity at equal Froude number: a step's time goes as the square root of
+    the leg's length), so the kid (0.79) steps 1.12 times as fast and the giant (1.14) 0.94."""
+    return float(1.0 / np.sqrt(leg_ratio))
 
 
 def start_pose(head_m: NDArray[np.float64] | None) -> tuple[NDArray[np.float64], float]:

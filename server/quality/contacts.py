@@ -35,11 +35,13 @@ class Contacts:
         in_contact: ``(F, P)`` whether each point is in a contact at each frame.
         skating_m: ``(P,)`` largest horizontal travel during one contact (0 if none).
         count: ``(P,)`` number of contacts.
+        per_contact_m: ``(sum(count),)`` each contact's horizontal travel, point by point.
     """
 
     in_contact: NDArray[np.bool_]
     skating_m: Array
     count: NDArray[np.int64]
+    per_contact_m: Array
 
 
 def horizontal_speed(points_m: Array, dt_s: float) -> Array:
@@ -89,4 +91,6 @@ def detect(
     step = np.vstack((steps_m(points_m), np.zeros((1, contact.shape[1]))))
     step[:-1] *= (ids[1:] == ids[:-1]) & (ids[1:] > 0)  # both frames in one contact
     travel = _per_run(ids, step)[:, 1:]
-    return Contacts(contact, travel.max(axis=1, initial=0.0), ids.max(axis=0, initial=0))
+    count = ids.max(axis=0, initial=0)
+    real = np.arange(travel.shape[1])[None, :] < count[:, None]  # the runs each point had
+    return Contacts(contact, travel.max(axis=1, initial=0.0), count, travel[real])

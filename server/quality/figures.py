@@ -7,7 +7,8 @@ produced strike and a source capture are measured the same way:
 - lowest joint: the lowest joint origin over all frames, of the pelvis and the joints
   below it (End Sites are not joints; a floor-projected root above the pelvis is no
   body part), metres above the floor y = 0;
-- skating: per foot, the worst horizontal travel during one contact (``contacts``);
+- skating: per foot, the worst horizontal travel during one contact (``contacts``), and
+  the 99th percentile over all contacts;
 - speeds: central differences at the clip's frame rate, no low-pass (a one-frame pop
   shows in full): the fastest joint, and the root (the pelvis: Bandai's joint 0 is a
   point on the floor);
@@ -53,6 +54,7 @@ class Quality:
     lowest_frame: int
     skating_m: tuple[float, ...]
     contacts: tuple[int, ...]
+    skating_p99_m: float  # over every contact of every foot point
     peak_joint_speed_m_s: float
     fastest_joint: str
     root_speed_m_s: float
@@ -146,6 +148,7 @@ def measure(skeleton: Skeleton, grot: Array, gpos_m: Array, dt_s: float, roles: 
         lowest_frame=int(low_f),
         skating_m=tuple(float(x) for x in per_foot),
         contacts=tuple(int(x) for x in counts),
+        skating_p99_m=float(np.percentile(c.per_contact_m, 99)) if c.per_contact_m.size else 0.0,
         peak_joint_speed_m_s=float(v.max()),
         fastest_joint=names[int(body[np.argmax(v.max(axis=0))])],
         root_speed_m_s=float(v[:, 0].max()),  # body[0] is the pelvis

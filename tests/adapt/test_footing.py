@@ -73,3 +73,53 @@ def test_out_of_stance_in_the_guard_takes_a_lifted_step() -> None:
     np.testing.assert_allclose(end, _balls(_pose(0.1)), atol=1e-9)  # both feet in stance
     lift = np.array(heights)[..., 1].max(axis=0) - end[:, 1]
     assert np.all(lift > 0.5 * footing.SETTLE_LIFT_M)  # each foot stepped, not slid
+
+
+def test_a_release_with_a_known_swing_lasts_most_of_it() -> None:
+    """A foot leaving a spot 4 cm off the clip's, the clip planting it again in 0.5 s: the
+    offset fades over ``RELEASE_SHARE`` of the swing, not in 0.1 s."""
+    f, swing = footing.Footing(), np.array([0.5, 0.0])
+    f.apply(SKEL, _pose(0.0), np.array([True, True]), 0.0, False)
+    f.apply(SKEL, _pose(0.04), np.array([True, True]), DT, False)
+    balls = [_balls(f.apply(SKEL, _pose(0.04), np.array([False, True]), k * DT, False, 1.0,
+                            swing))[0] for k in range(2, 2 + round(0.5 / DT))]  # fmt: skip
+    behind = np.abs(np.array(balls)[:, 0] - _balls(_pose(0.04))[0, 0])
+    k_done = int(np.argmax(behind < 1e-9))
+    assert k_done * DT == pytest.approx(footing.RELEASE_SHARE * 0.5, abs=2 * DT)
+    assert np.max(np.abs(np.diff(np.array(balls)[:, 0]))) < 0.004  # never whipped across
+
+
+def test_until_planted_counts_clip_seconds_to_the_next_plant() -> None:
+    flags = np.array([[1, 1], [0, 1], [0, 1], [1, 0], [1, 0]], dtype=bool)
+    np.testing.assert_allclose(footing.until_planted(flags, 0.0, 0.1), [0.0, 0.0])
+    np.testing.assert_allclose(footing.until_planted(flags, 0.1, 0.1), [0.2, 0.0])
+    np.testing.assert_allclose(footing.until_planted(flags, 0.3, 0.1), [0.0, 0.2])  # never
+
+
+def _swung(angle_rad: float) -> tuple[np.ndarray, np.ndarray]:
+    """The pose with the left leg swung out sideways (about the body's forward axis)."""
+    root, lrot = _pose(0.0)
+    hip = SKEL.index("LeftUpLeg")
+    lrot[hip] = quat.mul(quat.from_axis_angle(np.array([0.0, 0.0, 1.0]), angle_rad), lrot[hip])
+    return root, lrot
+
+
+@pytest.mark.parametrize("stretch", [0.6, 1.4])
+def test_a_stretched_swing_carries_the_foot_stretch_times_as_far(stretch: float) -> None:
+    """The clip swings the left foot out from the root by some 8 cm; in a step stretched
+    ``stretch`` times, the foot goes ``stretch`` times as far from where it lifted, and lands
+    (is planted again) where it was carried, not back where the clip has it. The swing
+    counts from the first frame the clip has the foot lifted."""
+    f = footing.Footing()
+    f.apply(SKEL, _swung(0.0), np.array([True, True]), 0.0, False)
+    lifted = _balls(_swung(0.012))[0]
+    for k in range(1, 11):
+        out = f.apply(SKEL, _swung(0.012 * k), np.array([False, True]), k * DT, False, stretch)
+    clip = _balls(_swung(0.12))[0]
+    assert abs(clip[0] - lifted[0]) > 0.07
+    want = lifted[[0, 2]] + stretch * (clip - lifted)[[0, 2]]
+    np.testing.assert_allclose(_balls(out)[0, [0, 2]], want, atol=1e-3)
+    landed = _balls(f.apply(SKEL, _swung(0.12), np.array([True, True]), 11 * DT, False, stretch))
+    held = _balls(f.apply(SKEL, _swung(0.12), np.array([True, True]), 12 * DT, False, 1.0))
+    np.testing.assert_allclose(landed[0, [0, 2]], want, atol=1e-3)
+    np.testing.assert_allclose(held[0, [0, 2]], landed[0, [0, 2]], atol=1e-9)

@@ -85,7 +85,8 @@ def _punch_into_a_step(user: _User, limb: str, zone: int) -> list:
     world, f = user.world, user.world.fighters[0]
     t = user.k * DT
     user.walk = (t, user.head(t), user.head(t) + BACK_M)
-    while not f.stepping():
+    running = f.playing  # a step already under way may end before the punch arrives
+    while not f.stepping() or f.playing is running:
         user.until(user.k * DT)
         assert user.k * DT < t + 3.0, "the fighter never stepped after the user"
     t0 = user.k * DT  # the punch's samples hold still for 0.1 s, then it leaves

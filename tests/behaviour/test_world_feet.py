@@ -9,21 +9,14 @@ import functools
 import numpy as np
 import pytest
 
-from sparring.bench.live import library, planner
-from sparring.clients.tracker_replay import synthetic
-from sparring.server import config
+from sparring.bench import following
+from sparring.server.adapt import footing
 from sparring.server.behaviour import locomotion
-from sparring.server.behaviour.fighter import State
-from sparring.server.behaviour.planning import run_now
-from sparring.server.behaviour.world import World
-from sparring.server.input.samples import PoseSample
 from sparring.server.motion import characters, kinematics, legs
 from sparring.server.motion.motion import Motion
 from sparring.server.quality import figures
 
-DT = 1 / 60
-Q = np.array([0.0, 0.0, 0.0, 1.0])
-ORDERS = ("punch-left", "kick-right", "punch-right", "kick-left")
+DT = following.DT_S
 SECONDS = 60.0  # issue 12: a session of at least a minute
 ROOT_SPEED_MAX_M_S = 4.0  # issue 11 (the kicks' pelvis turn snapped at 5.2-5.7 m/s before
 # the solver paced it over the strike)
@@ -32,34 +25,12 @@ ROOT_SPEED_MAX_M_S = 4.0  # issue 11 (the kicks' pelvis turn snapped at 5.2-5.7 
 @functools.cache
 def session(name: str) -> tuple[Motion, np.ndarray, np.ndarray, np.ndarray]:
     """The fighter's streamed poses while the synthetic user walks and circles, with an
-    order every 2.5 s: the whole session as one motion at the tick rate, and ``(F, 2)``
-    whether the playing clip had each foot planted, and per tick the angle between the
-    fighter's facing and the user and the user's floor distance from the hips (NaN while
-    striking)."""
-    cfg = config.load(None, {"record_dir": "", "fighters": [{"id": 0, "character": name}]},
-                      environ={})  # fmt: skip
-    world = World(cfg, library(), characters.library(), functools.partial(run_now, planner()), 0.0)
-    fighter, roots, lrots, planted, off, away = world.fighters[0], [], [], [], [], []
-    for k in range(int(SECONDS / DT)):
-        t = k * DT
-        world.offer_sample(PoseSample("head", t, np.asarray(synthetic.head_pose(t)[0]), Q, "osc"))
-        if k and k % 150 == 0:
-            world.order(ORDERS[(k // 150) % 4], t, 0)
-        world.tick(t)
-        root, lrot = fighter.pose(t)
-        roots.append(root)
-        lrots.append(lrot)
-        planted.append(fighter.planted(t))
-        head = np.asarray(synthetic.head_pose(t)[0])
-        p = fighter.playing  # the facing shown (a step's turns as it goes), from the hips
-        yaw = p.yaw(t) if p.kind == "step" else fighter.yaw_rad
-        err = locomotion.wrap_rad(locomotion.heading_to(root, head) - yaw)
-        striking = fighter.state in (State.STRIKING, State.RETRACTING)
-        off.append(np.nan if striking else abs(err))
-        away.append(np.nan if striking else float(np.hypot(*(head - root)[[0, 2]])))
-    skel = fighter.character.skeleton
-    motion = Motion.from_root(skel, np.array(roots), np.array(lrots), DT)
-    return motion, np.array(planted), np.array(off), np.array(away)
+    order every 2.5 s (``bench.following.session``): the whole session as one motion at the
+    tick rate, and ``(F, 2)`` whether the playing clip had each foot planted, and per tick
+    the angle between the fighter's facing and the user and the user's floor distance from
+    the hips (NaN while striking)."""
+    s = following.session(name, SECONDS)
+    return s.motion, s.planted, s.off_rad, s.away_m
 
 
 def played(name: str) -> Motion:
@@ -78,7 +49,8 @@ def test_a_foot_the_clip_plants_does_not_move(name: str) -> None:
     balls = kinematics.positions(motion)[:, legs.leg_joints(motion.skeleton)[:, 3]]
     held = planted[1:] & planted[:-1]
     step = np.linalg.norm(np.diff(balls[..., [0, 2]], axis=0), axis=-1)  # on the floor
-    lifted = balls[1:, :, 1] > balls[..., 1].min() + 0.01
+    lifted = balls[1:, :, 1] > footing.BALL_FLOOR_M + 0.01  # off the floor (a strike's dip
+    # to 0.7 cm, under the standing ball, once made every standing frame count as lifted)
     assert held.sum() > 0.5 * held.size
     # Exact but for the first or last frame of a plant, where the clip's foot touches
     # down or peels off (a few millimetres, more in a step hurried past its clip's pace:
@@ -94,8 +66,12 @@ def test_a_foot_the_clip_plants_does_not_move(name: str) -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_planted_feet_do_not_skate(name: str) -> None:
+    """Issue 12: at most 1 cm per contact (p99 over contacts) and 2 cm at worst. Measured:
+    p99 0.48-0.88 cm, worst 0.68-1.36 cm (the worst a heel peeling off the floor as its foot
+    lifts, which the contact rule still counts for a frame or two)."""
     q = figures.measure_motion(played(name))
     assert sum(q.contacts) >= 12, q.contacts  # it stood, stepped and struck
+    assert q.skating_p99_m <= 0.01, q.skating_p99_m
     assert q.worst_skating_m <= 0.02, q.skating_m
 
 
@@ -115,7 +91,7 @@ def test_the_fighter_keeps_facing_a_user_who_circles(name: str) -> None:
     """Turning in place in the guard (fighter.TURN_RAD_S), and steps that turn in their first
     ``fighter.STEP_TURN_SHARE`` (0.4) and whose end yaw follows the user as they go: with an
     order every 2.5 s, the user is within 20 degrees of the facing shown, seen from where the
-    body is (its hips), 0.92-0.99 of the time the fighter is not striking (issue 12 asks 0.9).
+    body is (its hips), 0.98-0.99 of the time the fighter is not striking (issue 12 asks 0.9).
     Steps that turned over their whole length gave 0.81-0.96 (the kid, stepping back and to
     the side from a user close in, lagged most); measured from the fighter's place between
     steps, 0.69-0.86 (0.45-0.67 when only the guard turned, 0.20-0.35 when only steps did)."""
@@ -126,14 +102,16 @@ def test_the_fighter_keeps_facing_a_user_who_circles(name: str) -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_the_fighter_keeps_the_user_in_its_striking_band(name: str) -> None:
-    """Steps hurried the further the user is out of the band and as fast as they walk
-    (the built-in steps played 1.25-2 times their clips' pace; ``locomotion.step_rate``,
-    ``Fighter._keeping_up``): the user's head is inside the band (``locomotion.band_m``),
-    seen from the hips, over the minute, 0.79-0.88 of the time the fighter is not striking
-    (longlegs 0.79, stocky 0.81, the kid 0.86, the others 0.87-0.88); issue 12 asks 0.9.
-    At the clips' own pace: 0.50-0.76 (a user walking off at 0.5 m/s outran steps of 0.3 m
-    in 1.13 s)."""
+    """Steps of any length (a forward or back step stretched 0.5-1.5 times its clip's to
+    bring the user back to the band's middle, re-stretched as they walk on), started once
+    the user is 0.7 of the half-band off the middle, chained once both feet are down, played
+    1.25-2 times their pace at the character's cadence, and a strike's recovery cut short by
+    a step after a user who moved off (``behaviour.fighter``): the user's head is inside the
+    band (``locomotion.band_m``), seen from the hips, over the minute, 0.905-0.94 of the time
+    the fighter is not striking (the kid least); issue 12 asks 0.9. Over four minutes (the
+    user's path from 0, 7, 15 and 23 s on): 0.92-0.93 per character, the worst minute 0.897.
+    Fixed steps, only hurried: 0.79-0.88; at the clips' own pace: 0.50-0.76."""
     away = session(name)[3][int(3.0 / DT) :]
     away = away[~np.isnan(away)]
     near, far = locomotion.band_m(characters.library()[name].height_m)
-    assert np.mean((away >= near) & (away <= far)) >= 0.75
+    assert np.mean((away >= near) & (away <= far)) >= 0.9

@@ -15,7 +15,7 @@ from sparring.server.search.clips import ORDERS
 SECTIONS = (
     "## 1. The paper's table", "## 2. Search", "## 3. Accuracy", "## 4. What the design",
     "## 5. The server", "## 6. Fighters per tick", "## 7. Filmstrips", "## 8. Soak",
-    "## 9. The user strikes back", "## 10. Notes",
+    "## 9. The user strikes back", "## 10. Following the user", "## 11. Notes",
 )  # fmt: skip
 PAPER_ROWS = ("| order -> search starts | 3 ms |", "| 0.28 s |", "| 40 ms |", "| 88 us |",
               "| 515 us |", "| 1240 us |", "| 25-30 Hz |")  # fmt: skip
@@ -44,7 +44,8 @@ def test_every_image_the_report_links_exists_and_is_a_png(out: Path) -> None:
     linked = [ln.split("](", 1)[1].rstrip(")") for ln in text.splitlines() if ln.startswith("![")]
     expected = {"search_scaling.png", "adapt_vs_paper.png", "accuracy_variants.png",
                 "latency_cdf.png", "tick_jitter.png", "fighters_per_tick.png",
-                "accuracy_kid.png", "accuracy_giant.png",
+                "accuracy_kid.png", "accuracy_giant.png", "following_paths.png",
+                "following_turn.png",
                 *(f"filmstrip_{o}.png" for o in ORDERS)}  # fmt: skip
     assert expected <= set(linked)
     for name in linked:
@@ -54,7 +55,8 @@ def test_every_image_the_report_links_exists_and_is_a_png(out: Path) -> None:
 
 def test_raw_json_holds_the_figures_the_report_shows(out: Path) -> None:
     for name in ("search", "adapt", "latency", "serverlat", "fighters", "order_path",
-                 "accuracy", "filmstrip", "soak", "soak_100", "spar", "meta"):  # fmt: skip
+                 "accuracy", "filmstrip", "soak", "soak_100", "spar", "following",
+                 "meta"):  # fmt: skip
         json.loads((out / f"{name}.json").read_text(encoding="utf-8"))
     acc = json.loads((out / "accuracy.json").read_text(encoding="utf-8"))
     assert set(acc["summary"]) == {"adapted", "no_eq1", "naive"}

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from sparring.server.motion import bvh, quat
 from sparring.server.motion.motion import Motion
-from sparring.server.quality import figures, hinges
+from sparring.server.quality import contacts, figures, hinges
 from sparring.server.quality.roles import Roles
 from tests.conftest import MOCAP
 
@@ -76,6 +76,17 @@ def test_a_foot_sliding_five_centimetres_while_planted_skates_five_centimetres()
     assert q.contacts == (2,)  # the slide, then standing still where it ended
     assert q.standing_pelvis_m == pytest.approx(1.0)
     assert q.pelvis_ratio == pytest.approx(1.0)
+
+
+def test_each_contact_keeps_its_own_skating() -> None:
+    """Two points at 30 Hz: the first stands, is lifted, then slides 2 cm; the second stands
+    all along. Three contacts, travelling 0, 2 and 0 cm (the p99 figure's input)."""
+    pts = np.zeros((30, 2, 3))
+    pts[10:15, 0, 1] = 0.1
+    pts[15:, 0, 0] = np.linspace(0.0, 0.02, 15)
+    c = contacts.detect(pts, np.zeros(2), 1 / 30)
+    assert c.count.tolist() == [2, 1]
+    np.testing.assert_allclose(np.sort(c.per_contact_m), [0.0, 0.0, 0.02], atol=1e-12)
 
 
 def test_a_fast_glide_is_a_step_not_a_contact() -> None:
