@@ -57,6 +57,7 @@ LAND_S = 0.08  # a foot planted above (or under) the floor reaches it in this ti
 #: ``MAX_DROP_M``), as a person's do in a long stride, rather than the foot being dragged.
 REACH_SHARE = 0.985
 MAX_DROP_M = 0.06
+DROP_M_S = 0.6  # ... and at most this fast, down or back up
 
 
 def contacts(motion: Motion) -> NDArray[np.bool_]:
@@ -150,10 +151,12 @@ class Footing:
     def __init__(self) -> None:
         self._feet = (_Foot(), _Foot())
         self.legs_m = np.zeros((2, 4, 3))  # hip, knee, ankle, ball per side, last pose (m)
+        self._drop, self._dropped_s = 0.0, 0.0  # how far the hips are lowered (m), and when
 
     def reset(self) -> None:
         """Forget the spots (the fighter was placed elsewhere)."""
         self._feet = (_Foot(), _Foot())
+        self._drop = 0.0
 
     def apply(
         self,
@@ -188,7 +191,10 @@ class Footing:
                 (ball_m[side], foot_q[side]), weight[side] = foot.target(free, now_s), 1.0
             elif carried.any():
                 ball_m[side], weight[side] = free[0], 1.0
-        drop = _hips_drop(ix, gpos, ball_m, foot_q, weight) if lower_hips else 0.0
+        want = _hips_drop(ix, gpos, ball_m, foot_q, weight) if lower_hips else 0.0
+        most = DROP_M_S * min(max(now_s - self._dropped_s, 0.0), 0.1)  # no jump of the hips
+        drop = self._drop = min(max(want, self._drop - most), self._drop + most)
+        self._dropped_s = now_s
         if drop > 0.0:
             root = root - [0.0, drop, 0.0]
             grot, gpos = pose_kernels.forward(ix.parents, ix.offsets_m, root, lrot)

@@ -55,6 +55,7 @@ REACH_LIMIT = 0.95  # ... nor so as to straighten a planted foot's leg further t
 #: A strike's recovery is cut short by a step once its contact is this far behind and both
 #: its feet are down, if the user has moved out of reach meanwhile (``_step_out``).
 STEP_OUT_AFTER_S = 0.25
+STEP_OUT_HIPS = 0.85  # ... and its hips are at least this share of the guard's height up
 #: A step with both feet down this far through its clip gives way to the next one when the
 #: user is still out of reach: the rest only settles the hips over the feet (15 % of the way).
 CHAIN_AT = 0.7
@@ -259,6 +260,9 @@ class Fighter:
         since_s = p.t(now_s) - p.plan.contact_frame * p.motion.frame_time_s
         if head.tracking != "ok" or since_s < STEP_OUT_AFTER_S or not self.planted(now_s).all():
             return False
+        guard_hips_m = self.clip_motion("guard").root_pos_m[0, 1]
+        if self._shown_pose(now_s)[0][1] < STEP_OUT_HIPS * guard_hips_m:
+            return False  # from a lunge or a fall (a captured push kick's) the recovery plays
         place = self._stance_place(now_s)
         h = self.character.height_m
         choice = locomotion.choose_step(place, self.yaw_rad, head.pos_m, h)

@@ -123,3 +123,25 @@ def test_a_stretched_swing_carries_the_foot_stretch_times_as_far(stretch: float)
     held = _balls(f.apply(SKEL, _swung(0.12), np.array([True, True]), 12 * DT, False, 1.0))
     np.testing.assert_allclose(landed[0, [0, 2]], want, atol=1e-3)
     np.testing.assert_allclose(held[0, [0, 2]], landed[0, [0, 2]], atol=1e-9)
+
+
+def test_the_hips_come_down_gradually_for_a_held_foot_out_of_reach() -> None:
+    """Both feet held, the clip's body rises 12 cm, out of reach of the feet: with
+    ``lower_hips`` the root comes down towards them, at most ``DROP_M_S`` and in all at most
+    ``MAX_DROP_M``, and the feet stay on their spots; without it the root is the clip's."""
+    both = np.array([True, True])
+    for lower in (True, False):
+        f = footing.Footing()
+        start = _balls(f.apply(SKEL, _pose(0.0), both, 0.0, False, lower_hips=lower))
+        roots = []
+        for k in range(1, 30):
+            pose = _pose(0.0, 0.12)
+            out = f.apply(SKEL, pose, both, k * DT, False, lower_hips=lower)
+            roots.append(pose[0][1] - out[0][1])
+        drops = np.array(roots)
+        if not lower:
+            np.testing.assert_array_equal(drops, 0.0)
+            continue
+        assert drops[-1] == pytest.approx(footing.MAX_DROP_M)  # it needed more than that
+        assert np.diff(np.r_[0.0, drops]).max() <= footing.DROP_M_S * DT + 1e-12
+        np.testing.assert_allclose(_balls(out)[:, [0, 2]], start[:, [0, 2]], atol=0.02)
