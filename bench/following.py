@@ -185,10 +185,13 @@ def paths_png(s: Session, name: str, path: Path) -> str:
 
 
 def fastest_turn(s: Session, window_s: float = 1.0) -> int:
-    """First tick of the ``window_s`` in which the facing shown turned most."""
+    """First tick of the ``window_s``, with no strike in it, in which the facing shown
+    turned most."""
     n = round(window_s / DT_S)
     yaw = np.unwrap(s.yaw_rad)
     turned = np.abs(yaw[n:] - yaw[:-n])
+    striking = np.convolve(np.isnan(s.off_rad).astype(float), np.ones(n + 1), "valid") > 0
+    turned[striking[: turned.size]] = 0.0
     turned[: int(SETTLE_S / DT_S)] = 0.0
     return int(np.argmax(turned))
 
@@ -212,14 +215,18 @@ def turn_png(s: Session, name: str, path: Path, frames: int = 6) -> str:
             fill = "black" if s.planted[k, side] else "none"
             ax.plot(*gpos[k, balls[side]][[0, 2]], "o", ms=8, mfc=fill, mec="black", zorder=4)
         ax.plot(*s.head_m[k, [0, 2]], "*", color="red", ms=12, mec="black", zorder=5)
+        hips, yaw = gpos[k, 0], s.yaw_rad[k]  # the facing shown, as an arrow from the hips
+        ax.annotate("", (hips[0] + 0.5 * np.sin(yaw), hips[2] + 0.5 * np.cos(yaw)),
+                    (hips[0], hips[2]), arrowprops={"arrowstyle": "->", "color": "green"})
         ax.set_xlim(centre[0] - 1.1, centre[0] + 1.1)
         ax.set_ylim(centre[1] - 1.1, centre[1] + 1.1)
         ax.set_aspect("equal")
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=6)
         ax.set_title(f"{k * DT_S:.2f} s, facing {np.degrees(s.yaw_rad[k]):.0f} deg", fontsize=8)
-    fig.suptitle(f"{name}: the fastest turn of the session, from above (X right, Z up); "
-                 "feet: filled while planted", fontsize=9)  # fmt: skip
+    fig.suptitle(f"{name}: the fastest turn of the session (no strike in it), from above "
+                 "(X right, Z up); green: the facing; feet filled while planted",
+                 fontsize=9)  # fmt: skip
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

@@ -1,16 +1,17 @@
 """One fighter: the state machine of the paper's figure 11 and the clip it is playing.
 
 The fighter stands on the floor at ``root_m`` facing ``yaw_rad``. It plays one clip
-at a time (the guard loop, a step, a strike), placed in its root frame; changes of
-clip and of character cross-fade from the last pose shown, so nothing pops. It
-moves only by stepping, and turns only while stepping, so planted feet do not
-glide. A block can be raised over a step (``layering``: the upper body only). Time is
-passed in (``now_s``); nothing here reads a clock or a socket.
+at a time (the guard loop, a step, a strike, a defence: ``playing.Playing``), placed in
+its root frame; changes of clip and of character cross-fade from the last pose shown, so
+nothing pops. It moves by stepping (steps of any length, chained, and out of a strike's
+recovery: ``stepping``) and turns in place in the guard or while stepping; the footing
+keeps planted feet still through all of it. A block can be raised over a step
+(``layering``: the upper body only). Time is passed in (``now_s``); nothing here reads a
+clock or a socket.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from enum import StrEnum
 from typing import TYPE_CHECKING
 
@@ -18,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sparring.server.adapt import footing
-from sparring.server.behaviour import locomotion
+from sparring.server.behaviour import locomotion, stepping
 from sparring.server.behaviour.clips import (
     ClipLibrary,
     anchored,
@@ -28,6 +29,7 @@ from sparring.server.behaviour.clips import (
 )
 from sparring.server.behaviour.covering import Cover
 from sparring.server.behaviour.layering import UpperLayer, upper_body
+from sparring.server.behaviour.playing import Playing
 from sparring.server.behaviour.strike import StrikePlan
 from sparring.server.behaviour.tracking import HeadState
 from sparring.server.defence import choose, react
@@ -42,24 +44,9 @@ FADE_S = 0.2  # cross-fade between clips
 #: In the guard the fighter turns in place towards the user, at most this fast; its planted
 #: feet stay put (footing) and step round into the stance once turned too far for it.
 TURN_RAD_S = np.deg2rad(60.0)
-STEP_TURN_SHARE = 0.4  # a step turns the body in its first 40 %: over all of it, facing lagged
 TURN_DEADBAND_RAD = np.deg2rad(3.0)
 CHARACTER_FADE_S = 0.35  # cross-fade when the body changes
 DEFENCE_FADE_S = 0.05  # defences start from the guard, and a block is in place in 0.13 s
-#: A forward or backward step is stretched to the length wanted, within these shares of
-#: its clip's; while it runs after a user still walking, its stretch changes at most this fast.
-STRETCH = (0.5, 1.5)
-RESTRETCH_PER_S = 1.0
-RESTRETCH_UNTIL = 0.7  # ... and only in the first 70 % of the step, before its feet land
-REACH_LIMIT = 0.95  # ... nor so as to straighten a planted foot's leg further than this
-#: A strike's recovery is cut short by a step once its contact is this far behind and both
-#: its feet are down, if the user has moved out of reach meanwhile (``_step_out``).
-STEP_OUT_AFTER_S = 0.25
-STEP_OUT_HIPS = 0.85  # ... and its hips are at least this share of the guard's height up
-#: A step with both feet down this far through its clip gives way to the next one when the
-#: user is still out of reach: the rest only settles the hips over the feet (15 % of the way).
-CHAIN_AT = 0.7
-
 
 class State(StrEnum):
     GUARD = "guard"
@@ -68,58 +55,6 @@ class State(StrEnum):
     RETRACTING = "retracting"
     HOLDING = "holding"
     DEFENDING = "defending"
-
-
-@dataclass
-class _Playing:
-    kind: str  # guard | step | strike
-    motion: Motion  # on the current character, in the root frame at ``origin_m``/``yaw0``
-    start_s: float
-    origin_m: NDArray[np.float64]
-    yaw0_rad: float
-    yaw1_rad: float
-    plan: StrikePlan | None = None
-    contact_done: bool = False
-    rate: float = 1.0  # clip seconds per second (a step hurried after a user moving off)
-    stretch: float | None = None  # a forward or backward step's length over its clip's
-
-    def k(self) -> float:
-        """How much longer than its clip the root's path on the floor is."""
-        return 1.0 if self.stretch is None else self.stretch
-
-    def restretch(self, now_s: float, stretch: float) -> None:
-        """Go on ``stretch`` times as far as the clip from where the root is now (no jump)."""
-        floor = sampling.at_time(self.motion, self.t(now_s))[0] * [1.0, 0.0, 1.0]
-        turn = quat.yaw_rotation(self.yaw0_rad)
-        self.origin_m = self.origin_m + quat.apply(turn, (self.k() - stretch) * floor)
-        self.stretch = stretch
-
-    def t(self, now_s: float) -> float:
-        """Time into the clip (its own seconds)."""
-        return (now_s - self.start_s) * self.rate
-
-    def set_rate(self, now_s: float, rate: float) -> None:
-        """Play on at ``rate`` from where the clip is now (no jump in its time)."""
-        self.start_s = now_s - self.t(now_s) / rate
-        self.rate = rate
-
-    def done(self, now_s: float) -> bool:
-        return (
-            self.kind != "guard"
-            and self.t(now_s) >= self.motion.duration_s - self.motion.frame_time_s
-        )
-
-    def yaw(self, now_s: float) -> float:
-        u = float(
-            sampling.smoothstep(self.t(now_s) / max(STEP_TURN_SHARE * self.motion.duration_s, 1e-6))
-        )
-        return self.yaw0_rad + u * locomotion.wrap_rad(self.yaw1_rad - self.yaw0_rad)
-
-    def end_m(self) -> NDArray[np.float64]:
-        """``(3,)`` where the clip leaves the fighter's root: its travel from ``origin_m``."""
-        return self.origin_m + quat.apply(
-            quat.yaw_rotation(self.yaw0_rad), self.k() * root_travel_m(self.motion)
-        )
 
 
 class Fighter:
@@ -174,12 +109,12 @@ class Fighter:
         *,
         fade: bool = True,
         kind: str | None = None,
-    ) -> _Playing:
+    ) -> Playing:
         kind = kind or ("guard" if name == "guard" else "step")
         if fade:
             self._fade_from_last(now_s, DEFENCE_FADE_S if kind == "defence" else FADE_S)
         motion = self.clip_motion(name)
-        return _Playing(kind, motion, now_s, self.root_m.copy(), self.yaw_rad, yaw1)
+        return Playing(kind, motion, now_s, self.root_m.copy(), self.yaw_rad, yaw1)
 
     def _fade_from_last(
         self, now_s: float, duration_s: float, base: sampling.Pose | None = None
@@ -250,22 +185,17 @@ class Fighter:
             self._turn_in_place(now_s, head.pos_m)
 
     def _step_out(self, now_s: float, head: HeadState) -> bool:
-        """Step after the user from a strike's recovery, its arm or leg coming back to guard
-        over the step's cross-fade, rather than finish the recovery in place (0.6 s or more):
-        waiting it out was most of the time the user spent out of the band (5-9 % of a minute
-        against 1-3 % for everything else). The step starts from where the feet stand."""
+        """Step after the user from a strike's recovery (``stepping.may_step_out``), its arm
+        or leg coming back to guard over the step's cross-fade, from where the feet stand."""
         p = self.playing
-        if p.kind != "strike" or not p.contact_done or p.plan is None or head.pos_m is None:
+        if head.tracking != "ok" or head.pos_m is None:
             return False
-        since_s = p.t(now_s) - p.plan.contact_frame * p.motion.frame_time_s
-        if head.tracking != "ok" or since_s < STEP_OUT_AFTER_S or not self.planted(now_s).all():
+        hips_m = float(self._shown_pose(now_s)[0][1])
+        if not stepping.may_step_out(p, now_s, self.planted(now_s), hips_m,
+                                     self.clip_motion("guard")):  # fmt: skip
             return False
-        guard_hips_m = self.clip_motion("guard").root_pos_m[0, 1]
-        if self._shown_pose(now_s)[0][1] < STEP_OUT_HIPS * guard_hips_m:
-            return False  # from a lunge or a fall (a captured push kick's) the recovery plays
         place = self._stance_place(now_s)
-        h = self.character.height_m
-        choice = locomotion.choose_step(place, self.yaw_rad, head.pos_m, h)
+        choice = locomotion.choose_step(place, self.yaw_rad, head.pos_m, self.character.height_m)
         if choice.step is None or choice.length_m is None:
             return False
         self.root_m = place
@@ -275,40 +205,36 @@ class Fighter:
     def _begin_step(self, choice: locomotion.StepChoice, now_s: float) -> None:
         assert choice.step is not None
         self.playing = self._start(choice.step, now_s, choice.yaw_rad)
-        self.playing.stretch = self._stretch(self.playing, choice.length_m)
+        self.playing.stretch = stepping.stretch_for(self.playing, choice.length_m)
         self.playing.rate = self._pace(choice.rate, self.playing)
         self._stretched_s = now_s
         self.state = State.MOVING
 
     def _chains(self, now_s: float, head: HeadState) -> bool:
-        """Whether the running step is far enough through, both feet down, for the next step
-        (forward or back, chosen from where this one ends) to start now."""
+        """Whether the running step gives way now to the next (forward or back, chosen from
+        where this one ends)."""
         p = self.playing
-        if p.kind != "step" or head.tracking != "ok" or head.pos_m is None:
+        if head.tracking != "ok" or head.pos_m is None:
             return False
-        if p.t(now_s) < CHAIN_AT * p.motion.duration_s or not self.planted(now_s).all():
+        if not stepping.chains(p, now_s, self.planted(now_s)):
             return False
         h = self.character.height_m
         return locomotion.choose_step(p.end_m(), p.yaw(now_s), head.pos_m, h).length_m is not None
 
     def _stance_place(self, now_s: float) -> NDArray[np.float64]:
         """``(3,)`` where the fighter's root stands in the guard over its feet as shown now."""
-        skel = self.character.skeleton
-        balls = legs.leg_joints(skel)[:, 3]
-        guard = self.clip_motion("guard")
-        rest = kinematics.pose_positions(skel, guard.root_pos_m[0], guard.lrot[0])
-        offset = guard.root_pos_m[0] - rest[balls].mean(axis=0)  # root from the feet, +Z facing
+        balls = legs.leg_joints(self.character.skeleton)[:, 3]
         shown = self._joints_in(self._shown_pose(now_s))[balls].mean(axis=0)
-        place = shown + quat.apply(quat.yaw_rotation(self.yaw_rad), offset)
-        return place * [1.0, 0.0, 1.0]
+        offset = stepping.stance_offset(self.clip_motion("guard"))
+        return (shown + quat.apply(quat.yaw_rotation(self.yaw_rad), offset)) * [1.0, 0.0, 1.0]
 
-    def _pace(self, rate: float, p: _Playing) -> float:
+    def _pace(self, rate: float, p: Playing) -> float:
         """How fast to play the step ``p`` chosen at ``rate`` (for the actor's legs): at the
         character's own cadence, and keeping up with the user."""
         k = locomotion.cadence(leg_ratio(self.library.actor, self.character))
         return max(rate * k, self._keeping_up(p, locomotion.MAX_STEP_RATE * k))
 
-    def _keeping_up(self, p: _Playing, most: float) -> float:
+    def _keeping_up(self, p: Playing, most: float) -> float:
         """The pace at which the step's clip carries the fighter as fast as the user walks
         (with a fifth to spare), at most ``most``."""
         travel_m = p.k() * float(np.linalg.norm(root_travel_m(p.motion)[[0, 2]]))
@@ -322,51 +248,19 @@ class Fighter:
         follows them at the guard's turning rate. Its path is the clip's, from its start."""
         p = self.playing
         p.yaw1_rad += self._turn_towards(now_s, head_m, p.end_m(), p.yaw1_rad)
-        if p.stretch is not None and p.t(now_s) < RESTRETCH_UNTIL * p.motion.duration_s:
+        if p.stretch is not None and p.t(now_s) < stepping.RESTRETCH_UNTIL * p.motion.duration_s:
             self._restretch(now_s, head_m)
-
-    def _stretch(self, p: _Playing, length_m: float | None) -> float | None:
-        """The stretch that makes the step ``p`` go ``length_m`` (None: not stretched)."""
-        travel_m = float(np.linalg.norm(root_travel_m(p.motion)[[0, 2]]))
-        if length_m is None or travel_m < 1e-3:
-            return None
-        return min(max(length_m / travel_m, STRETCH[0]), STRETCH[1])
 
     def _restretch(self, now_s: float, head_m: NDArray[np.float64]) -> None:
         """Lengthen or shorten a running step after a user still walking, so that it ends
-        with them at the band's middle, its stretch changing at most ``RESTRETCH_PER_S``."""
+        with them at the band's middle (``stepping.restretched``)."""
         p = self.playing
-        assert p.stretch is not None
-        end = p.end_m()
-        to_user = (np.asarray(head_m, dtype=np.float64) - end) * [1.0, 0.0, 1.0]
-        distance = float(np.linalg.norm(to_user))
-        travel = quat.apply(quat.yaw_rotation(p.yaw0_rad), root_travel_m(p.motion))
-        length = float(np.linalg.norm(travel))
-        if distance < 1e-6 or length < 1e-3:
-            return
-        mid = float(np.mean(locomotion.band_m(self.character.height_m)))
-        along = float(np.dot(travel / length, to_user / distance))
-        want = p.stretch + (distance - mid) * along / length
-        step = RESTRETCH_PER_S * min(max(now_s - self._stretched_s, 0.0), 1.0 / 30.0)
+        change = stepping.RESTRETCH_PER_S * min(max(now_s - self._stretched_s, 0.0), 1.0 / 30.0)
         self._stretched_s = now_s
-        low, high = self._stretch_room(now_s, travel)
-        want = min(max(want, p.stretch - step * low, STRETCH[0]), p.stretch + step * high,
-                   STRETCH[1])  # fmt: skip
-        p.restretch(now_s, want)
-
-    def _stretch_room(self, now_s: float, travel_m: NDArray[np.float64]) -> tuple[float, float]:
-        """Whether the running step may be shortened and lengthened (1) or not (0): not in the
-        way that would carry the hips further from a planted foot whose leg is nearly
-        straight (``REACH_LIMIT``), which would drag it (a held foot slid 1 cm so)."""
-        low = high = 1.0
         reach = self.footing.reach(self.character.skeleton)
-        planted = self.planted(now_s)
-        for side in range(2):
-            if planted[side] and reach[side] > REACH_LIMIT:
-                hip, ball = self.footing.legs_m[side, 0], self.footing.legs_m[side, 3]
-                behind = float(np.dot(ball - hip, travel_m)) < 0.0
-                high, low = (0.0, low) if behind else (high, 0.0)
-        return low, high
+        room = stepping.room(self.planted(now_s), reach, self.footing.legs_m, p.travel_m())
+        mid = float(np.mean(locomotion.band_m(self.character.height_m)))
+        p.restretch(now_s, stepping.restretched(p, head_m, mid, change, room))
 
     def _turn_in_place(self, now_s: float, head_m: NDArray[np.float64]) -> None:
         """Face the user a little more this tick (the guard turns about the fighter's root)."""
@@ -419,7 +313,7 @@ class Fighter:
             self.playing = self._start(fit.cover.clip, now_s, self.yaw_rad, kind="defence")
         else:
             m = captured.motion
-            self.playing = _Playing("defence", m, now_s, self.root_m.copy(), self.yaw_rad,
+            self.playing = Playing("defence", m, now_s, self.root_m.copy(), self.yaw_rad,
                                     self.yaw_rad)  # fmt: skip
             self._contacts[id(m)] = (m, captured.planted)
             self._fade_from_last(now_s, DEFENCE_FADE_S, self._unfaded_pose(now_s))
@@ -479,7 +373,7 @@ class Fighter:
         self._layer = None  # a block raised while stepping: the strike fades in from it
         self._fade_from_last(now_s, plan.blend_in_s)
         origin = self.root_m.copy()
-        self.playing = _Playing(
+        self.playing = Playing(
             "strike", plan.motion, start, origin, self.yaw_rad, self.yaw_rad, plan
         )
         self.state = State.STRIKING
@@ -489,7 +383,7 @@ class Fighter:
         p = self.playing
         if p.kind == "strike" and p.plan is not None and plan.clip == p.plan.clip:
             self._fade_from_last(now_s, CHARACTER_FADE_S)
-            self.playing = _Playing(
+            self.playing = Playing(
                 "strike",
                 plan.motion,
                 p.start_s,
@@ -547,7 +441,7 @@ class Fighter:
         p = self.playing
         if p.kind == "strike" and p.plan is not None:
             retarget = on_character(p.motion, self.library.actor, character)
-            self.playing = _Playing(
+            self.playing = Playing(
                 "strike",
                 retarget,
                 p.start_s,
@@ -560,15 +454,15 @@ class Fighter:
         else:
             name = "guard" if p.kind == "guard" else self._clip_name_of(p)
             if name is None:  # a captured defence is on the old body only: back to guard
-                self.playing = _Playing("guard", self.clip_motion("guard"), now_s,
+                self.playing = Playing("guard", self.clip_motion("guard"), now_s,
                                         self.root_m.copy(), self.yaw_rad, self.yaw_rad)  # fmt: skip
                 self.state, self._cover = State.GUARD, None
                 return
-            self.playing = _Playing(p.kind, self.clip_motion(name), p.start_s, p.origin_m,
+            self.playing = Playing(p.kind, self.clip_motion(name), p.start_s, p.origin_m,
                                     p.yaw0_rad, p.yaw1_rad, rate=p.rate,
                                     stretch=p.stretch)  # fmt: skip
 
-    def _clip_name_of(self, p: _Playing) -> str | None:
+    def _clip_name_of(self, p: Playing) -> str | None:
         return next((k[0] for k, m in self._cache.items() if m is p.motion), None)
 
     # -- pose --------------------------------------------------------------------
@@ -614,7 +508,7 @@ class Fighter:
         """``(2,)`` whether the playing clip has the left and right foot planted now."""
         return self._planted(self.playing, now_s)
 
-    def _swing_s(self, p: _Playing, now_s: float) -> NDArray[np.float64] | None:
+    def _swing_s(self, p: Playing, now_s: float) -> NDArray[np.float64] | None:
         """``(2,)`` seconds until the clip plants each foot (None for the looping guard)."""
         if p.kind == "guard":
             return None
@@ -622,7 +516,7 @@ class Fighter:
         flags = self._contacts[id(p.motion)][1]
         return footing.until_planted(flags, p.t(now_s), p.motion.frame_time_s) / p.rate
 
-    def _planted(self, p: _Playing, now_s: float) -> NDArray[np.float64]:
+    def _planted(self, p: Playing, now_s: float) -> NDArray[np.float64]:
         key = id(p.motion)
         if key not in self._contacts or self._contacts[key][0] is not p.motion:
             if len(self._contacts) > 64:

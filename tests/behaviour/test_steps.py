@@ -7,8 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sparring.server.behaviour import fighter as fm
-from sparring.server.behaviour import locomotion
+from sparring.server.behaviour import locomotion, stepping
 from sparring.server.behaviour.clips import root_travel_m
 from sparring.server.behaviour.fighter import State
 from sparring.server.behaviour.world import World
@@ -68,10 +67,10 @@ def test_a_step_brings_a_still_user_back_to_the_middle_of_the_band(name: str, of
     _play(world, still(HEAD), 6.0, 6.0 + 2 * DT)
     assert f.playing.kind == "step" and f.playing.stretch is not None
     clip_m = float(np.linalg.norm(root_travel_m(f.playing.motion)[[0, 2]]))
-    assert f.playing.stretch == pytest.approx(np.clip(off_m / clip_m, *fm.STRETCH), abs=0.02)
+    assert f.playing.stretch == pytest.approx(np.clip(off_m / clip_m, *stepping.STRETCH), abs=0.02)
     _, played = _play(world, still(HEAD), 6.0 + 2 * DT, 8.0)
     assert f.state == State.GUARD
-    if off_m / clip_m <= fm.STRETCH[1]:
+    if off_m / clip_m <= stepping.STRETCH[1]:
         assert float(np.hypot(*f.root_m[[0, 2]])) == pytest.approx(_mid(name), abs=0.02)
     q = figures.measure_motion(played)
     assert q.worst_skating_m <= 0.01 and q.lowest_joint_m >= -0.01 and q.n_flips == 0
@@ -86,7 +85,7 @@ def test_no_step_while_the_user_stays_near_the_middle() -> None:
 
 def test_a_step_after_a_user_still_walking_lengthens_without_a_jump() -> None:
     """The user walks off at 0.6 m/s as the step starts: its stretch grows, never faster
-    than ``RESTRETCH_PER_S``, and the root shown moves on smoothly (no jump in a tick)."""
+    than ``stepping.RESTRETCH_PER_S``, and the root shown moves on smoothly (no jump in a tick)."""
     name = "master"
     world = _placed(name, _mid(name) + 0.15)
 
@@ -103,7 +102,7 @@ def test_a_step_after_a_user_still_walking_lengthens_without_a_jump() -> None:
         if f.playing.kind == "step":
             stretches.append(f.playing.stretch)
     assert len(stretches) > 10 and stretches[-1] > stretches[0] + 0.1
-    assert np.max(np.abs(np.diff(stretches))) <= fm.RESTRETCH_PER_S * DT + 1e-9
+    assert np.max(np.abs(np.diff(stretches))) <= stepping.RESTRETCH_PER_S * DT + 1e-9
     speed = np.linalg.norm(np.diff(np.array(roots)[:, [0, 2]], axis=0), axis=1) / DT
     assert speed.max() < 2.0, speed.max()
     assert np.max(np.abs(np.diff(speed))) * (1 / DT) < 40.0  # m/s^2: no jolt
@@ -150,7 +149,7 @@ def test_a_user_backing_off_after_a_punch_is_followed_before_its_recovery_ends(n
     contact, ended = _times(events, "contact")[0], _times(events, "strike_ended")[0]
     assert _times(still_events, "contact")[0] == pytest.approx(contact)
     assert ended < _times(still_events, "strike_ended")[0] - 0.1, (contact, ended)
-    assert ended >= contact + fm.STEP_OUT_AFTER_S - 1e-9
+    assert ended >= contact + stepping.STEP_OUT_AFTER_S - 1e-9
     q = figures.measure_motion(played)
     assert q.worst_skating_m <= 0.01, q.skating_m
     assert q.lowest_joint_m >= -0.01 and q.n_flips == 0

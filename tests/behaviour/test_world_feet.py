@@ -89,7 +89,7 @@ def test_the_body_stays_a_body(name: str) -> None:
 @pytest.mark.parametrize("name", NAMES)
 def test_the_fighter_keeps_facing_a_user_who_circles(name: str) -> None:
     """Turning in place in the guard (fighter.TURN_RAD_S), and steps that turn in their first
-    ``fighter.STEP_TURN_SHARE`` (0.4) and whose end yaw follows the user as they go: with an
+    ``playing.STEP_TURN_SHARE`` (0.4) and whose end yaw follows the user as they go: with an
     order every 2.5 s, the user is within 20 degrees of the facing shown, seen from where the
     body is (its hips), 0.98-0.99 of the time the fighter is not striking (issue 12 asks 0.9).
     Steps that turned over their whole length gave 0.81-0.96 (the kid, stepping back and to
@@ -106,7 +106,7 @@ def test_the_fighter_keeps_the_user_in_its_striking_band(name: str) -> None:
     bring the user back to the band's middle, re-stretched as they walk on), started once
     the user is 0.7 of the half-band off the middle, chained once both feet are down, played
     1.25-2 times their pace at the character's cadence, and a strike's recovery cut short by
-    a step after a user who moved off (``behaviour.fighter``): the user's head is inside the
+    a step after a user who moved off (``behaviour.stepping``): the user's head is inside the
     band (``locomotion.band_m``), seen from the hips, over the minute, 0.905-0.94 of the time
     the fighter is not striking (the kid least); issue 12 asks 0.9. Over four minutes (the
     user's path from 0, 7, 15 and 23 s on): 0.92-0.93 per character, the worst minute 0.897.

@@ -43,8 +43,8 @@ def _still_session(yaw: np.ndarray) -> following.Session:
     n = yaw.size
     lrot = np.tile([0.0, 0.0, 0.0, 1.0], (n, skel.n_joints, 1))
     motion = Motion.from_root(skel, np.tile([0.0, 0.9, 0.0], (n, 1)), lrot, following.DT_S)
-    nan = np.full(n, np.nan)
-    return following.Session(motion, np.ones((n, 2), bool), nan, nan, np.zeros((n, 3)), yaw)
+    zero = np.zeros(n)
+    return following.Session(motion, np.ones((n, 2), bool), zero, zero, np.zeros((n, 3)), yaw)
 
 
 def test_the_fastest_turn_is_the_second_that_turned_most() -> None:
@@ -52,8 +52,13 @@ def test_the_fastest_turn_is_the_second_that_turned_most() -> None:
     yaw = np.zeros(n)
     k = round(6.0 / following.DT_S)
     yaw[k:] = np.linspace(0.0, np.pi, n - k).clip(max=1.0)  # a turn of 1 rad starting at 6 s
-    at = following.fastest_turn(_still_session(yaw))
+    s = _still_session(yaw)
+    at = following.fastest_turn(s)
     assert 6.0 - 1.0 <= at * following.DT_S <= 6.0 + 0.1
+    off = np.zeros(n)
+    off[k : k + 30] = np.nan  # a strike during that turn: the second after it instead
+    s = following.Session(s.motion, s.planted, off, s.away_m, s.head_m, s.yaw_rad)
+    assert following.fastest_turn(s) * following.DT_S >= 6.5 - 1e-9
 
 
 def test_shares_count_only_the_time_not_striking_after_the_approach() -> None:
