@@ -8,19 +8,31 @@ process with running threads can deadlock) and builds its own planner from the
 configuration, so only ``PlanRequest`` and ``StrikePlan`` values cross the pipe.
 It never sees SIGINT or SIGTERM (a Ctrl-C reaches the whole process group): the
 server stops it, within ``STOP_S``.
+
+Jobs run one at a time, most urgent first (``URGENCY``): an order's plan overtakes the
+start's warm-up plans and body builds still queued (FIFO, an order given in the first
+seconds waited behind a dozen of them: 0.1-1.2 s), so it waits at most for the job running.
 """
 
 from __future__ import annotations
 
 import atexit
 import dataclasses
+import itertools
 import multiprocessing
 import os
+import queue
 import sys
 import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import (
+    BrokenExecutor,
+    Executor,
+    Future,
+    ProcessPoolExecutor,
+    ThreadPoolExecutor,
+)
 from typing import Any, TypeVar, cast
 
 from sparring.server import config, stopping
@@ -29,6 +41,11 @@ from sparring.server.behaviour.strike import Planner, PlanRequest, StrikePlan, m
 T = TypeVar("T")
 _PLANNER: Planner | None = None  # the planner of this process, when it is a planning process
 STOP_S = 0.5  # a planning process still busy this long after the stop is killed
+#: Which jobs go first (lower first): a strike ordered or swapped mid-strike, then the
+#: start's warm-ups and defence tables, then anything else (``call``: body builds).
+URGENCY = {"plan": 0, "replan": 0, "warm_up": 1, "defences": 1}
+BACKGROUND = 2
+_Job = tuple[Callable[..., Any], tuple[Any, ...], "Future[Any]"]
 
 
 def _start_process(cfg_values: dict[str, Any], parent_pid: int) -> None:
@@ -78,17 +95,51 @@ class PlanningWorker:
             )  # fmt: skip
         else:
             self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="strike-planner")
+        self._queue: queue.PriorityQueue[tuple[int, int, _Job | None]] = queue.PriorityQueue()
+        self._order = itertools.count()
+        self._broken: BrokenExecutor | None = None
+        self._feeder = threading.Thread(target=self._feed, name="planning-feeder", daemon=True)
+        self._feeder.start()
 
     def submit(self, request: PlanRequest) -> Future[StrikePlan]:
         # A warm-up job's future holds None; every other job's holds its StrikePlan.
+        urgency = URGENCY.get(request.kind, BACKGROUND)
         if self._planner is None:
-            return cast("Future[StrikePlan]", self.call(_run_in_process, request))
-        return cast("Future[StrikePlan]", self.call(request.run, self._planner))
+            return cast("Future[StrikePlan]", self._queued(urgency, _run_in_process, request))
+        return cast("Future[StrikePlan]", self._queued(urgency, request.run, self._planner))
 
     def call(self, fn: Callable[..., T], *args: Any) -> Future[T]:
-        """``fn(*args)`` in the worker, after the jobs already queued (plans, and other slow
-        builds that must not take the interpreter lock from the tick); for the planning
-        process, ``fn`` is a module-level function and its arguments pickle."""
+        """``fn(*args)`` in the worker, after the jobs already queued and any plan ordered
+        meanwhile (slow builds that must not take the interpreter lock from the tick); for
+        the planning process, ``fn`` is a module-level function and its arguments pickle."""
+        return self._queued(BACKGROUND, fn, *args)
+
+    def _queued(self, urgency: int, fn: Callable[..., T], *args: Any) -> Future[T]:
+        """A future for ``fn(*args)`` run in its turn; raises at once once the worker broke
+        (its process died), as the executor itself would."""
+        if self._broken is not None:
+            raise self._broken
+        mine: Future[T] = Future()
+        self._queue.put((urgency, next(self._order), (fn, args, mine)))
+        return mine
+
+    def _feed(self) -> None:
+        """(feeder thread) Hand the executor one job at a time, the most urgent first."""
+        while True:
+            job = self._queue.get()[2]
+            if job is None:
+                return
+            fn, args, mine = job
+            if not mine.set_running_or_notify_cancel():
+                continue
+            try:
+                mine.set_result(self._run(fn, *args).result())
+            except BaseException as exc:  # handed to whoever waits on the job
+                if isinstance(exc, BrokenExecutor):
+                    self._broken = exc
+                mine.set_exception(exc)
+
+    def _run(self, fn: Callable[..., T], *args: Any) -> Future[T]:
         if self._planner is None:
             with stopping.blocked():  # the first submit spawns the process: it inherits this
                 return self._executor.submit(fn, *args)
@@ -96,6 +147,14 @@ class PlanningWorker:
 
     def shutdown(self) -> None:
         """Stop: queued jobs cancelled, the running one given ``STOP_S``, the process gone."""
+        while True:
+            try:
+                job = self._queue.get_nowait()[2]
+            except queue.Empty:
+                break
+            if job is not None:
+                job[2].cancel()
+        self._queue.put((-1, -1, None))
         # The executor forgets its processes on shutdown; a long job (the start's warm-up)
         # would hold the exit until it ends, so the process is joined here, then killed.
         processes = list((getattr(self._executor, "_processes", None) or {}).values())
@@ -105,6 +164,7 @@ class PlanningWorker:
             if process.is_alive():
                 process.kill()
                 process.join(STOP_S)
+        self._feeder.join(STOP_S)
         _forget_wakeup(self._executor)
 
 

@@ -56,15 +56,18 @@ def _send_osc_head(live: Live, pos: tuple[float, float, float], n: int = 30) -> 
 
 async def _hold_head_until_in_range(live: Live, pos: tuple[float, float, float]) -> None:
     """Keep the head still and tracked until the fighter has walked into range, in guard,
-    and the server says its planner is warm (a fighter walks in, 1.2 m in three steps, in
-    about 2 s: sooner than the start's warm-up plans can finish beside the tests)."""
+    and the server says its planner is warm and its bodies built (a fighter walks in, 1.2 m
+    in three steps, in about 1.5 s: sooner than the start's warm-up plans and body builds
+    finish beside the tests; an order overtakes queued builds, but waits for the one
+    running, 0.1-0.3 s)."""
     osc = SimpleUDPClient("127.0.0.1", live.osc_port)
     base = f"http://127.0.0.1:{live.http_port}"
     async with httpx.AsyncClient() as http:
         for _ in range(400):
             osc.send_message("/tracker/head/pose", [*pos, 0.0, 0.0, 0.0, 1.0])
             f = (await http.get(f"{base}/api/state")).json()["fighters"][0]
-            ready = (await http.get(f"{base}/api/health")).json()["planner_ready"]
+            health = (await http.get(f"{base}/api/health")).json()
+            ready = health["planner_ready"] and health["bodies_ready"]
             if (
                 ready
                 and f["state"] == "guard"
