@@ -1,8 +1,10 @@
 """`sparring bench follow`: the fighter following the synthetic user, read as a body (issue 12).
 
 A world (no server, no clock: simulated time at 60 Hz) plays each character for a minute
-against ``clients.tracker_replay.synthetic`` (walking, circling, dodging, crouching) with
-an order every 2.5 s, its strikes from the built-in library or from a database built from
+against ``clients.tracker_replay.synthetic`` (walking, circling, dodging, crouching), and
+against a recorded user backing off and coming back (``backing``: the head of ACCAD's
+captured retreat and advance, stitched into a loop), with an order every 2.5 s, its
+strikes from the built-in library or from a database built from
 a capture folder. What the world streamed is read as a body (``server.quality``): foot
 skating per contact (p99 and worst), the lowest joint, the fastest joint and the pelvis,
 knee and elbow flips; and against the user, the share of the time the fighter is not
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import functools
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -54,6 +57,43 @@ class Settings:
     seconds: float = 60.0
     characters: tuple[str, ...] | None = None  # None: every character
     databases: tuple[str, ...] = ("builtin", "accad-male2")  # or a folder under mocap
+    users: tuple[str, ...] = ("synthetic", "backing")  # the backing user on the built-in only
+
+Head = Callable[[float], F64]
+
+
+def synthetic_head(t_s: float) -> F64:
+    return np.asarray(synthetic.head_pose(t_s)[0])
+
+
+def backing(mocap: Path, start_m: tuple[float, float] = (0.0, -0.05)) -> Head:
+    """A recorded user who backs off and comes back: the head of ACCAD's Male2 retreat
+    (its first 3.5 s, about 1.2 m) then of its advance (cut once it is back), looped, from
+    ``start_m`` (x, z) on the floor, backing towards -Z: away from a fighter placed towards
+    the room's centre (+Z of a user just short of it). Real capture at 30 Hz, its sway and
+    bob kept; the head as a tracker would give it, interpolated linearly."""
+    from sparring.server.quality import figures as fig
+
+    def head_of(name: str) -> tuple[F64, float]:
+        m = fig.read(mocap / "accad-male2" / f"{name}.bvh")
+        return kinematics.positions(m)[:, m.skeleton.index("Head")], m.frame_time_s
+
+    back, dt = head_of("Male2_E5_Retreat")
+    ahead, _ = head_of("Male2_E3_Advance")
+    back = back[: round(3.5 / dt)] - back[0] * [1, 0, 1]
+    ahead = ahead - ahead[0] * [1, 0, 1]
+    home = int(np.argmax(ahead[:, 2] >= -back[-1, 2]))  # back where it started
+    loop = np.concatenate([back, ahead[1 : home + 1] + back[-1] * [1, 0, 1]])
+    loop -= np.linspace(0.0, 1.0, len(loop))[:, None] * (loop[-1] - loop[0])  # closed
+    t = np.arange(len(loop)) * dt
+    period = t[-1]
+
+    def head(t_s: float) -> F64:
+        u = float(np.mod(t_s, period))
+        pos = np.array([np.interp(u, t, loop[:, k]) for k in range(3)])
+        return np.asarray(pos + np.array([start_m[0], 0.0, start_m[1]]))
+
+    return head
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,8 +111,10 @@ class Session:
     yaw_rad: F64
 
 
-def session(name: str, seconds: float = 60.0, plan: Planner | None = None) -> Session:
-    """Character ``name`` following the synthetic user for ``seconds``."""
+def session(
+    name: str, seconds: float = 60.0, plan: Planner | None = None, user: Head = synthetic_head
+) -> Session:
+    """Character ``name`` following ``user`` (the head at a time) for ``seconds``."""
     cfg = config.load(None, {"record_dir": "", "fighters": [{"id": 0, "character": name}]},
                       environ={})  # fmt: skip
     run = functools.partial(run_now, plan or planner())
@@ -80,7 +122,7 @@ def session(name: str, seconds: float = 60.0, plan: Planner | None = None) -> Se
     f, rows = world.fighters[0], []
     for k in range(int(seconds / DT_S)):
         t = k * DT_S
-        head = np.asarray(synthetic.head_pose(t)[0])
+        head = user(t)
         world.offer_sample(PoseSample("head", t, head, Q, "osc"))
         if k and k % ORDER_EVERY == 0:
             world.order(ORDERS[(k // ORDER_EVERY) % len(ORDERS)], t, 0)
@@ -138,21 +180,24 @@ def run(s: Settings, mocap: Path, out: Path) -> dict[str, Any]:
     names = s.characters or tuple(sorted(characters.library()))
     rows: list[dict[str, Any]] = []
     pngs: dict[str, str] = {}
+    users = {"synthetic": synthetic_head, "backing": backing(mocap)}
     for db in s.databases:
         with tempfile.TemporaryDirectory() as tmp:
             plan = planner() if db == "builtin" else database_planner(mocap / db, Path(tmp))
-            rows += _sessions(db, names, s.seconds, plan, out, pngs)
-    return {"settings": {"seconds": s.seconds, "databases": list(s.databases)}, "rows": rows,
-            "pngs": pngs}  # fmt: skip
+            for u in s.users if db == "builtin" else s.users[:1]:
+                rows += _sessions(db, u, users[u], names, s.seconds, plan, out, pngs)
+    return {"settings": {"seconds": s.seconds, "databases": list(s.databases),
+                         "users": list(s.users)}, "rows": rows, "pngs": pngs}  # fmt: skip
 
 
-def _sessions(db: str, names: tuple[str, ...], seconds: float, plan: Planner, out: Path,
-              pngs: dict[str, str]) -> list[dict[str, Any]]:  # fmt: skip
-    """One database's rows; the first session of the run draws the plots into ``pngs``."""
+def _sessions(db: str, u: str, user: Head, names: tuple[str, ...], seconds: float,
+              plan: Planner, out: Path, pngs: dict[str, str]) -> list[dict[str, Any]]:  # fmt: skip
+    """One database's rows with one user; the run's first session draws ``pngs``."""
     lib, rows = characters.library(), []
     for name in names:
-        got = session(name, seconds, plan)
-        rows.append({"database": db, "character": name} | measure(got, lib[name].height_m))
+        got = session(name, seconds, plan, user)
+        row = {"database": db, "user": u, "character": name}
+        rows.append(row | measure(got, lib[name].height_m))
         if not pngs:
             pngs["paths"] = paths_png(got, name, out / "following_paths.png")
             pngs["turn"] = turn_png(got, name, out / "following_turn.png")
@@ -235,12 +280,14 @@ def turn_png(s: Session, name: str, path: Path, frames: int = 6) -> str:
 
 def table(r: dict[str, Any]) -> str:
     """The figures as text, one line per database and character."""
-    head = (f"{'database':12s} {'character':9s} {'band':>5s} {'facing':>6s} {'skate p99':>9s} "
-            f"{'worst':>6s} {'lowest':>7s} {'peak':>9s} {'pelvis':>8s} {'flips':>5s}")  # fmt: skip
+    head = (f"{'database':12s} {'user':9s} {'character':9s} {'band':>5s} {'facing':>6s} "
+            f"{'skate p99':>9s} {'worst':>6s} {'lowest':>7s} {'peak':>9s} {'pelvis':>8s} "
+            f"{'flips':>5s}")  # fmt: skip
     lines = [head]
     for w in r["rows"]:
         lines.append(
-            f"{w['database']:12s} {w['character']:9s} {w['in_band']:5.2f} {w['facing']:6.2f} "
+            f"{w['database']:12s} {w.get('user', 'synthetic'):9s} {w['character']:9s} "
+            f"{w['in_band']:5.2f} {w['facing']:6.2f} "
             f"{w['skating_p99_m'] * 100:6.2f} cm {w['skating_worst_m'] * 100:3.2f} cm "
             f"{w['lowest_joint_m'] * 100:4.1f} cm {w['peak_joint_m_s']:5.1f} m/s "
             f"{w['root_m_s']:4.2f} m/s {w['flips']:5d}"

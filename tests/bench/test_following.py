@@ -25,17 +25,33 @@ def result(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:
 
 def test_one_row_per_database_and_character_with_every_figure(result: tuple[dict, Path]) -> None:
     r, out = result
-    assert [(w["database"], w["character"]) for w in r["rows"]] == [
-        ("builtin", "kid"), ("builtin", "giant"), ("accad-male2", "kid"), ("accad-male2", "giant")
-    ]  # fmt: skip
+    assert [(w["database"], w["user"], w["character"]) for w in r["rows"]] == [
+        ("builtin", "synthetic", "kid"), ("builtin", "synthetic", "giant"),
+        ("builtin", "backing", "kid"), ("builtin", "backing", "giant"),
+        ("accad-male2", "synthetic", "kid"), ("accad-male2", "synthetic", "giant"),
+    ]  # the recorded user on the built-in library only  # fmt: skip
     for w in r["rows"]:
         assert 0.0 <= w["in_band"] <= 1.0 and 0.0 <= w["facing"] <= 1.0
         assert w["contacts"] > 0 and w["peak_joint_m_s"] > 0.5  # it moved, and stood
         assert w["skating_worst_m"] >= w["skating_p99_m"] >= 0.0
     text = following.table(r)
-    assert text.count("\n") == len(r["rows"]) + 1 and "accad-male2  giant" in text
+    assert text.count("\n") == len(r["rows"]) + 1 and "accad-male2  synthetic giant" in text
     for png in r["pngs"].values():
         assert (out / png).read_bytes().startswith(b"\x89PNG")
+
+
+def test_the_recorded_user_backs_off_a_metre_and_comes_back_without_a_jump() -> None:
+    head = following.backing(MOCAP)
+    t = np.arange(0.0, 40.0, following.DT_S)
+    pos = np.array([head(x) for x in t])
+    start = pos[0]
+    away = np.hypot(*(pos - start)[:, [0, 2]].T)
+    assert away.max() > 1.0  # it backs off over a metre
+    back = np.flatnonzero((away[1:] < 0.05) & (away[:-1] >= 0.05))
+    assert len(back) >= 2  # and comes back, again and again
+    steps = np.linalg.norm(np.diff(pos, axis=0), axis=1)
+    assert steps.max() < 0.03  # 1.8 m/s at most: a person walking, stitched without a jump
+    assert pos[:, 1].min() > 1.3 and pos[:, 1].max() < 1.7  # a head, bobbing
 
 
 def _still_session(yaw: np.ndarray) -> following.Session:
@@ -82,5 +98,6 @@ def test_the_cli_prints_the_table(tmp_path: Path) -> None:
         capture_output=True, text=True, timeout=300, check=False,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
-    assert "builtin      master" in done.stdout and "targets (issue 12)" in done.stdout
+    assert "builtin      synthetic master" in done.stdout and "backing   master" in done.stdout
+    assert "targets (issue 12)" in done.stdout
     assert (tmp_path / "following_turn.png").exists()
