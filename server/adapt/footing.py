@@ -240,19 +240,15 @@ def _hips_drop(
     ix: pose_kernels.LegIndex, gpos: Array, ball_m: Array, foot_q: Array, weight: Array
 ) -> float:
     """How far (m) to lower the root so that each fully held foot's ankle is within
-    ``REACH_SHARE`` of its leg's length from the hip; ``gpos`` ``(J, 3)`` the pose's joints."""
-    drop = 0.0
+    ``REACH_SHARE`` of its leg's length from the hip; ``gpos`` ``(J, 3)`` the pose's joints.
+    A foot not held keeps above the floor."""
     room = min((gpos[ix.legs[side, 3], 1] - BALL_FLOOR_M for side in range(2)
-                if weight[side] < 1.0), default=MAX_DROP_M)  # a free foot stays above the floor
-    for side in np.flatnonzero(weight >= 1.0):
-        hip, knee, ankle, ball = ix.legs[side]
-        ankle_m = ball_m[side] - quat.apply(foot_q[side], ix.offsets_m[ball])
-        reach = REACH_SHARE * float(np.linalg.norm(ix.offsets_m[[knee, ankle]], axis=1).sum())
-        d = ankle_m - gpos[hip]
-        across = reach**2 - d[0] ** 2 - d[2] ** 2
-        need = -d[1] - np.sqrt(across) if across > 0.0 else MAX_DROP_M
-        drop = max(drop, float(need))
-    return max(min(drop, MAX_DROP_M, float(room)), 0.0)
+                if weight[side] < 1.0), default=MAX_DROP_M)  # fmt: skip
+    most = float(min(MAX_DROP_M, room))
+    if most <= 0.0:
+        return 0.0
+    return pose_kernels.hips_drop(ix.offsets_m, ix.legs, gpos, ball_m, foot_q, weight,
+                                  REACH_SHARE, most)  # fmt: skip
 
 
 def _swing(f: _Foot, planted: bool, rel_m: Array, stretch: float) -> Array:

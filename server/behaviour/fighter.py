@@ -257,10 +257,15 @@ class Fighter:
         p = self.playing
         change = stepping.RESTRETCH_PER_S * min(max(now_s - self._stretched_s, 0.0), 1.0 / 30.0)
         self._stretched_s = now_s
+        mid = float(np.mean(locomotion.band_m(self.character.height_m)))
+        want = stepping.restretched(p, head_m, mid, change, (1.0, 1.0))
+        if want == p.stretch:
+            return  # most ticks: at the middle already, or at a bound
         reach = self.footing.reach(self.character.skeleton)
         room = stepping.room(self.planted(now_s), reach, self.footing.legs_m, p.travel_m())
-        mid = float(np.mean(locomotion.band_m(self.character.height_m)))
-        p.restretch(now_s, stepping.restretched(p, head_m, mid, change, room))
+        want = stepping.restretched(p, head_m, mid, change, room)
+        if want != p.stretch:
+            p.restretch(now_s, want)
 
     def _turn_in_place(self, now_s: float, head_m: NDArray[np.float64]) -> None:
         """Face the user a little more this tick (the guard turns about the fighter's root)."""

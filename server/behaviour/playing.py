@@ -9,7 +9,7 @@ time is passed in.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,6 +35,7 @@ class Playing:
     contact_done: bool = False
     rate: float = 1.0  # clip seconds per second (a step hurried after a user moving off)
     stretch: float | None = None  # a forward or backward step's length over its clip's
+    _travel: tuple[float, NDArray[np.float64]] | None = field(default=None, repr=False)
 
     def k(self) -> float:
         """How much longer than its clip the root's path on the floor is."""
@@ -42,7 +43,11 @@ class Playing:
 
     def restretch(self, now_s: float, stretch: float) -> None:
         """Go on ``stretch`` times as far as the clip from where the root is now (no jump)."""
-        floor = sampling.at_time(self.motion, self.t(now_s))[0] * [1.0, 0.0, 1.0]
+        roots = self.motion.root_pos_m
+        f = min(max(self.t(now_s) / self.motion.frame_time_s, 0.0), roots.shape[0] - 1.0)
+        i = min(int(f), roots.shape[0] - 2) if roots.shape[0] > 1 else 0
+        a = f - i
+        floor = ((1.0 - a) * roots[i] + a * roots[min(i + 1, roots.shape[0] - 1)]) * [1, 0, 1]
         turn = quat.yaw_rotation(self.yaw0_rad)
         self.origin_m = self.origin_m + quat.apply(turn, (self.k() - stretch) * floor)
         self.stretch = stretch
@@ -68,8 +73,12 @@ class Playing:
         return self.yaw0_rad + u * locomotion.wrap_rad(self.yaw1_rad - self.yaw0_rad)
 
     def travel_m(self) -> NDArray[np.float64]:
-        """``(3,)`` the clip's floor travel in the world (unstretched)."""
-        return quat.apply(quat.yaw_rotation(self.yaw0_rad), root_travel_m(self.motion))
+        """``(3,)`` the clip's floor travel in the world (unstretched); cached, as it is asked
+        every tick of a step and changes only with the start's facing."""
+        if self._travel is None or self._travel[0] != self.yaw0_rad:
+            turn = quat.yaw_rotation(self.yaw0_rad)
+            self._travel = (self.yaw0_rad, quat.apply(turn, root_travel_m(self.motion)))
+        return self._travel[1]
 
     def end_m(self) -> NDArray[np.float64]:
         """``(3,)`` where the clip leaves the fighter's root: its travel from ``origin_m``."""

@@ -323,6 +323,35 @@ def clear_toes(
     return out
 
 
+@_jit
+def hips_drop(
+    offsets_m: Array,
+    legs: NDArray[np.int64],
+    gpos: Array,
+    ball_m: Array,
+    foot_grot: Array,
+    weight: Array,
+    reach_share: float,
+    most_m: float,
+) -> float:
+    """How far (m, at most ``most_m``) to lower the hips so that each fully held foot's
+    ankle (its ball ``ball_m`` ``(2, 3)`` less the foot's turned ball offset) is within
+    ``reach_share`` of the leg's length of its hip; a foot not held (``weight`` < 1) keeps
+    its ball above its height less the drop (``adapt.footing`` passes the floor room)."""
+    drop = 0.0
+    for side in range(2):
+        if weight[side] < 1.0:
+            continue
+        hip, knee, ankle, ball = legs[side, 0], legs[side, 1], legs[side, 2], legs[side, 3]
+        leg = np.sqrt(np.sum(offsets_m[knee] ** 2)) + np.sqrt(np.sum(offsets_m[ankle] ** 2))
+        reach = reach_share * leg
+        d = ball_m[side] - _apply(foot_grot[side], offsets_m[ball]) - gpos[hip]
+        across = reach * reach - d[0] * d[0] - d[2] * d[2]
+        need = -d[1] - np.sqrt(across) if across > 0.0 else most_m
+        drop = max(drop, need)
+    return min(drop, most_m)
+
+
 def warm(skel: Skeleton) -> None:
     """Compile every kernel here (or load it from numba's cache), so the first tick does
     not: about 9 s where no cache is written yet, a fraction of a second after."""
@@ -335,3 +364,4 @@ def warm(skel: Skeleton) -> None:
     lrot = place(ix.parents, ix.offsets_m, ix.legs, rest, balls, feet, np.ones(2), grot, gpos)
     grot, gpos = refresh_legs(ix.parents, ix.offsets_m, ix.legs, ix.tips, grot, gpos, lrot)
     clear_toes(ix.parents, ix.offsets_m, ix.legs, ix.tips, lrot, grot, gpos, 0.0)
+    hips_drop(ix.offsets_m, ix.legs, gpos, balls, feet, np.ones(2), 0.985, 0.06)
