@@ -41,7 +41,7 @@ def _colour(name: str) -> str:
     return next((c for k, c in SIDE_COLOURS.items() if name.startswith(k)), "dimgray")
 
 
-def _draw(ax: Axes, gpos: F64, parents: NDArray[np.int64], names: tuple[str, ...],
+def draw_bones(ax: Axes, gpos: F64, parents: NDArray[np.int64], names: tuple[str, ...],
           axes: tuple[int, int]) -> None:  # fmt: skip
     h, v = axes
     for j, p in enumerate(parents):
@@ -88,7 +88,7 @@ def render(order: str, path: Path, names: tuple[str, str] = PAIR) -> dict[str, A
     for row, v in zip(grid, views, strict=True):
         g, skel, c, eff = v["gpos"], v["skeleton"], v["contact"], v["effector"]
         for k, (ax, f) in enumerate(zip(row[:-1], v["frames"], strict=True)):
-            _draw(ax, g[f], skel.parents, skel.names, (2, 1))
+            draw_bones(ax, g[f], skel.parents, skel.names, (2, 1))
             ax.plot(g[offline.LEAD_FRAMES : f + 1, eff, 2], g[offline.LEAD_FRAMES : f + 1, eff, 1],
                     "--", color="tab:red", lw=0.8)  # fmt: skip
             ax.plot(target[2], target[1], "*", color="red", ms=14, mec="black", zorder=4)
@@ -99,7 +99,7 @@ def render(order: str, path: Path, names: tuple[str, str] = PAIR) -> dict[str, A
                 ax.set_ylabel(f"{v['character'].name} ({v['character'].height_m:.2f} m)\n"
                               f"{v['clip']}\nY (m)", fontsize=9)  # fmt: skip
         front = row[-1]
-        _draw(front, g[c], skel.parents, skel.names, (0, 1))
+        draw_bones(front, g[c], skel.parents, skel.names, (0, 1))
         front.plot(target[0], target[1], "*", color="red", ms=14, mec="black", zorder=4)
         front.set_xlim(-1.0, 1.0)
         front.set_title(f"front, contact: error {v['error_m'] * 1e3:.1f} mm", fontsize=9)

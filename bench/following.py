@@ -244,7 +244,7 @@ def fastest_turn(s: Session, window_s: float = 1.0) -> int:
 def turn_png(s: Session, name: str, path: Path, frames: int = 6) -> str:
     """The session's fastest turn: the body from above, ``frames`` frames over one second,
     the user's head a red star; the balls of the feet ringed (planted: filled)."""
-    from sparring.bench.filmstrip import _draw
+    from sparring.bench.filmstrip import draw_bones
     from sparring.server.motion import legs
 
     k0 = fastest_turn(s)
@@ -255,7 +255,7 @@ def turn_png(s: Session, name: str, path: Path, frames: int = 6) -> str:
     centre = gpos[ks, 0][:, [0, 2]].mean(axis=0)
     fig, row = plt.subplots(1, frames, figsize=(2.4 * frames, 2.8), sharey=True)
     for ax, k in zip(row, ks, strict=True):
-        _draw(ax, gpos[k], skel.parents, skel.names, (0, 2))
+        draw_bones(ax, gpos[k], skel.parents, skel.names, (0, 2))
         for side in range(2):
             fill = "black" if s.planted[k, side] else "none"
             ax.plot(*gpos[k, balls[side]][[0, 2]], "o", ms=8, mfc=fill, mec="black", zorder=4)

@@ -25,7 +25,6 @@ from sparring.server.behaviour.clips import (
     anchored,
     leg_ratio,
     on_character,
-    root_travel_m,
 )
 from sparring.server.behaviour.covering import Cover
 from sparring.server.behaviour.layering import UpperLayer, upper_body
@@ -33,7 +32,7 @@ from sparring.server.behaviour.playing import Playing
 from sparring.server.behaviour.strike import StrikePlan
 from sparring.server.behaviour.tracking import HeadState
 from sparring.server.defence import choose, react
-from sparring.server.motion import kinematics, legs, quat, sampling
+from sparring.server.motion import kinematics, quat, sampling
 from sparring.server.motion.characters import Character
 from sparring.server.motion.motion import Motion
 
@@ -47,6 +46,7 @@ TURN_RAD_S = np.deg2rad(60.0)
 TURN_DEADBAND_RAD = np.deg2rad(3.0)
 CHARACTER_FADE_S = 0.35  # cross-fade when the body changes
 DEFENCE_FADE_S = 0.05  # defences start from the guard, and a block is in place in 0.13 s
+
 
 class State(StrEnum):
     GUARD = "guard"
@@ -78,6 +78,7 @@ class Fighter:
         self.root_m, self.yaw_rad = locomotion.start_pose(head_m)
         self.state = State.GUARD
         self._cache: dict[tuple[str, str], Motion] = {}
+        self._stance: dict[str, NDArray[np.float64]] = {}  # per character: stance_offset
         #: (pose faded from, start s, length s, the clip pose it is an offset from or None)
         self._fade: tuple[sampling.Pose, float, float, sampling.Pose | None] | None = None
         self._last_pose: sampling.Pose | None = None
@@ -102,19 +103,12 @@ class Fighter:
         return self._cache[key]
 
     def _start(
-        self,
-        name: str,
-        now_s: float,
-        yaw1: float,
-        *,
-        fade: bool = True,
-        kind: str | None = None,
+        self, name: str, now_s: float, yaw1: float, *, fade: bool = True, kind: str | None = None
     ) -> Playing:
         kind = kind or ("guard" if name == "guard" else "step")
         if fade:
             self._fade_from_last(now_s, DEFENCE_FADE_S if kind == "defence" else FADE_S)
-        motion = self.clip_motion(name)
-        return Playing(kind, motion, now_s, self.root_m.copy(), self.yaw_rad, yaw1)
+        return Playing(kind, self.clip_motion(name), now_s, self.root_m.copy(), self.yaw_rad, yaw1)
 
     def _fade_from_last(
         self, now_s: float, duration_s: float, base: sampling.Pose | None = None
@@ -194,7 +188,7 @@ class Fighter:
         if not stepping.may_step_out(p, now_s, self.planted(now_s), hips_m,
                                      self.clip_motion("guard")):  # fmt: skip
             return False
-        place = self._stance_place(now_s)
+        place = self._stance_place()
         choice = locomotion.choose_step(place, self.yaw_rad, head.pos_m, self.character.height_m)
         if choice.step is None or choice.length_m is None:
             return False
@@ -221,12 +215,15 @@ class Fighter:
         h = self.character.height_m
         return locomotion.choose_step(p.end_m(), p.yaw(now_s), head.pos_m, h).length_m is not None
 
-    def _stance_place(self, now_s: float) -> NDArray[np.float64]:
-        """``(3,)`` where the fighter's root stands in the guard over its feet as shown now."""
-        balls = legs.leg_joints(self.character.skeleton)[:, 3]
-        shown = self._joints_in(self._shown_pose(now_s))[balls].mean(axis=0)
-        offset = stepping.stance_offset(self.clip_motion("guard"))
-        return (shown + quat.apply(quat.yaw_rotation(self.yaw_rad), offset)) * [1.0, 0.0, 1.0]
+    def _stance_place(self) -> NDArray[np.float64]:
+        """``(3,)`` where the fighter's root stands in the guard over its feet as last shown
+        (the footing's legs of the last pose: no second forward kinematics)."""
+        name = self.character.name
+        if name not in self._stance:
+            self._stance[name] = stepping.stance_offset(self.clip_motion("guard"))
+        shown = self.footing.legs_m[:, 3].mean(axis=0)
+        turn = quat.yaw_rotation(self.yaw_rad)
+        return (shown + quat.apply(turn, self._stance[name])) * [1.0, 0.0, 1.0]
 
     def _pace(self, rate: float, p: Playing) -> float:
         """How fast to play the step ``p`` chosen at ``rate`` (for the actor's legs): at the
@@ -237,7 +234,7 @@ class Fighter:
     def _keeping_up(self, p: Playing, most: float) -> float:
         """The pace at which the step's clip carries the fighter as fast as the user walks
         (with a fifth to spare), at most ``most``."""
-        travel_m = p.k() * float(np.linalg.norm(root_travel_m(p.motion)[[0, 2]]))
+        travel_m = p.k() * float(np.linalg.norm(p.travel_m()[[0, 2]]))
         speed_m_s = float(np.linalg.norm(self._lead.velocity_m_s))
         need = 1.2 * speed_m_s * p.motion.duration_s / max(travel_m, 1e-3)
         return min(need, most)
@@ -517,17 +514,19 @@ class Fighter:
         """``(2,)`` seconds until the clip plants each foot (None for the looping guard)."""
         if p.kind == "guard":
             return None
-        self._planted(p, now_s)  # the contacts, cached
-        flags = self._contacts[id(p.motion)][1]
-        return footing.until_planted(flags, p.t(now_s), p.motion.frame_time_s) / p.rate
+        return footing.until_planted(self._flags(p), p.t(now_s), p.motion.frame_time_s) / p.rate
 
-    def _planted(self, p: Playing, now_s: float) -> NDArray[np.float64]:
+    def _flags(self, p: Playing) -> NDArray[np.bool_]:
+        """``(F, 2)`` the playing clip's planted feet (``footing.contacts``), cached."""
         key = id(p.motion)
         if key not in self._contacts or self._contacts[key][0] is not p.motion:
             if len(self._contacts) > 64:
                 self._contacts.clear()
             self._contacts[key] = (p.motion, footing.contacts(p.motion))
-        flags = self._contacts[key][1]
+        return self._contacts[key][1]
+
+    def _planted(self, p: Playing, now_s: float) -> NDArray[np.float64]:
+        flags = self._flags(p)
         return footing.planted_at(flags, p.t(now_s), p.motion.frame_time_s, p.kind == "guard")
 
     def _clip_pose(self, now_s: float) -> sampling.Pose:
