@@ -10,7 +10,9 @@ overrun, how long a running process was stopped mid-work. Run in the same window
 load, its maximum is a floor under the server's: no tick can be reliably earlier than the
 machine lets a process wake.
 
-``python -m sparring.bench.hiccup SECONDS`` prints its figures as JSON (``summary``).
+``python -m sparring.bench.hiccup SECONDS [START_AT]`` (START_AT on the machine's monotonic
+clock, so another process can start it on its own schedule) prints its figures as JSON
+(``summary``).
 """
 
 from __future__ import annotations
@@ -24,23 +26,31 @@ import numpy as np
 
 RATE_HZ = 60.0
 WORK_S = 0.002  # about the server's tick compute with one fighter
+STALL_S = 0.005  # a tick this late, or work this much overrun, is listed with its time
 
 
-def probe(seconds: float, rate_hz: float = RATE_HZ, work_s: float = WORK_S) -> dict[str, Any]:
-    """Tick for ``seconds``; per tick, seconds late at wake-up and seconds of work overrun."""
+def probe(
+    seconds: float, rate_hz: float = RATE_HZ, work_s: float = WORK_S, start_at_s: float = 0.0
+) -> dict[str, Any]:
+    """Tick for ``seconds`` from ``start_at_s`` (the machine's monotonic clock; 0: now); per
+    tick, seconds late at wake-up and seconds of work overrun."""
     period = 1.0 / rate_hz
     late: list[float] = []
     overrun: list[float] = []
+    stalls: list[list[float]] = []  # [deadline (machine monotonic s), late ms, overrun ms]
+    time.sleep(max(0.0, start_at_s - time.monotonic()))
     start = time.monotonic()
     deadline = start + period
     while deadline < start + seconds:
         time.sleep(max(0.0, deadline - time.monotonic()))
         late.append(max(0.0, time.monotonic() - deadline))
         overrun.append(_spin(work_s))
+        if max(late[-1], overrun[-1]) > STALL_S:
+            stalls.append([deadline, late[-1] * 1e3, overrun[-1] * 1e3])
         deadline += period
         if time.monotonic() > deadline + period:
             deadline = time.monotonic()  # as the server: fell behind, do not catch up
-    return summary(np.array(late), np.array(overrun), rate_hz, work_s)
+    return {**summary(np.array(late), np.array(overrun), rate_hz, work_s), "stalls": stalls}
 
 
 def _spin(work_s: float) -> float:
@@ -68,8 +78,8 @@ def summary(
         "ticks": int(late_s.size),
         "late_ms": _ms(late_s),
         "overrun_ms": _ms(overrun_s),
-        "late_over_5ms": int(np.sum(late_s > 0.005)),
-        "overrun_over_5ms": int(np.sum(overrun_s > 0.005)),
+        "late_over_5ms": int(np.sum(late_s > STALL_S)),
+        "overrun_over_5ms": int(np.sum(overrun_s > STALL_S)),
     }
 
 
@@ -86,4 +96,5 @@ def line(r: dict[str, Any]) -> str:
 
 
 if __name__ == "__main__":
-    print(json.dumps(probe(float(sys.argv[1]))))
+    start_at = float(sys.argv[2]) if len(sys.argv) > 2 else 0.0
+    print(json.dumps(probe(float(sys.argv[1]), start_at_s=start_at)))

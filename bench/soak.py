@@ -90,13 +90,15 @@ def junk_packets() -> dict[str, bytes]:
     }
 
 
-def flood(port: int, pps: float, seconds: float) -> tuple[int, int]:
-    """Send ``pps`` datagrams a second for ``seconds``; returns (valid, junk) counts."""
+def flood(port: int, pps: float, seconds: float, start_at_s: float = 0.0) -> tuple[int, int]:
+    """Send ``pps`` datagrams a second for ``seconds`` from ``start_at_s`` (the machine's
+    monotonic clock); returns (valid, junk) counts."""
     junk = list(junk_packets().values())
     head = _message("/tracker/head/pose", *HEAD_M, 0.0, 0.0, 0.0, 1.0)
     cycle = [head if i % 10 == 0 else junk[i % len(junk)] for i in range(100)]
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sent = valid = 0
+    time.sleep(max(0.0, start_at_s - time.monotonic()))
     start = time.monotonic()
     while (now := time.monotonic()) - start < seconds:
         due = int((now - start) * pps)
@@ -273,8 +275,11 @@ async def _load(live: Remote, load: Load) -> Tally:
     ]  # fmt: skip
     tasks.append(asyncio.create_task(_watch(live, stop, tally, t0)))
     await _all_connected(tally, load.viewers, CONNECT_WITHIN_S)
-    await asyncio.sleep(load.warmup_s)  # the connect storm is not the loaded window
-    flood, probe = _start_flood(live, load), _start_probe(load)
+    # The connect storm is not the loaded window, nor are the helpers' start-ups: two
+    # Python processes importing numpy take both cores for a moment (a tick 8 ms late).
+    start_at_s = time.monotonic() + load.warmup_s
+    flood, probe = _start_flood(live, load, start_at_s), _start_probe(load, start_at_s)
+    await asyncio.sleep(max(0.0, start_at_s - time.monotonic()))
     if load.order_period_s > 0:
         tasks.append(asyncio.create_task(_orders(live, load, stop, tally)))
     await asyncio.sleep(load.seconds)
@@ -298,15 +303,15 @@ async def _all_connected(tally: Tally, viewers: int, within_s: float) -> None:
 # -- the run and its report -------------------------------------------------------------
 
 
-def _start_flood(live: Remote, load: Load) -> subprocess.Popen[str]:
+def _start_flood(live: Remote, load: Load, start_at_s: float) -> subprocess.Popen[str]:
     cmd = [sys.executable, "-m", "sparring.bench.soak", "flood", str(live.osc_port)]
-    cmd += [str(load.flood_pps), str(load.seconds)]
+    cmd += [str(load.flood_pps), str(load.seconds), str(start_at_s)]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
 
 
-def _start_probe(load: Load) -> subprocess.Popen[str]:
+def _start_probe(load: Load, start_at_s: float) -> subprocess.Popen[str]:
     """The machine's own stalls over the same window (``sparring.bench.hiccup``)."""
-    cmd = [sys.executable, "-m", "sparring.bench.hiccup", str(load.seconds)]
+    cmd = [sys.executable, "-m", "sparring.bench.hiccup", str(load.seconds), str(start_at_s)]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
 
 
@@ -476,6 +481,7 @@ def report(load: Load, got: dict[str, Any], base: np.ndarray) -> dict[str, Any]:
         "health_requests_missed": tally.health_missed,  # timed out (10 s) during the load
         "tick_lateness": _tick_report(load, got["idle"], got["final"], tally, base),
         "machine_probe": got["probe"],
+        "late_ticks": soak_ticks.late_ticks_report(tally.loaded or got["final"], got["probe"]),
         "gc": soak_ticks.gc_report(got["idle"], got["final"]),
         "frames": soak_ticks.frames_report(load, tally),
         "memory": _memory_report(tally.rss, load.warmup_s),
@@ -520,4 +526,5 @@ def main(as_json: bool, load: Load) -> int:
 
 
 if __name__ == "__main__" and sys.argv[1:2] == ["flood"]:
-    print(json.dumps(flood(int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]))))
+    start_at = float(sys.argv[5]) if len(sys.argv) > 5 else 0.0
+    print(json.dumps(flood(int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]), start_at)))

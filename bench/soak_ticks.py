@@ -46,6 +46,31 @@ def lateness_checks(viewers: int, final: dict[str, Any], base: np.ndarray) -> di
     }
 
 
+MACHINE_SLACK_S = 0.05  # a server tick this close to one of the probe's stalls shares its cause
+
+
+def late_ticks_report(loaded: dict[str, Any], probe: dict[str, Any]) -> dict[str, Any]:
+    """The server's ticks over 5 ms in the loaded window, each marked by whether the probe
+    process beside it (``sparring.bench.hiccup``) stalled within ``MACHINE_SLACK_S``: both
+    clocks are the machine's monotonic one, so a stall of both is the machine's, not the
+    server's (another process, the hypervisor)."""
+    stalls = np.array([s[0] for s in probe.get("stalls", ())])
+    ticks = [
+        {"t_s": t, "late_ms": late, "machine_stall": bool(stalls.size)
+         and float(np.min(np.abs(stalls - t))) <= MACHINE_SLACK_S}
+        for t, late in loaded.get("late_ticks", ())
+    ]  # fmt: skip
+    own = [x["late_ms"] for x in ticks if not x["machine_stall"]]
+    return {
+        "source": "GET /api/health late_ticks against the probe's stalls, same clock",
+        "over_5ms": len(ticks),
+        "with_a_machine_stall": len(ticks) - len(own),
+        "server_own": len(own),
+        "server_own_max_ms": max(own, default=None),
+        "ticks": ticks,
+    }
+
+
 def gc_report(idle: dict[str, Any], final: dict[str, Any]) -> dict[str, Any]:
     """Collections during the load, per generation: counts by where they ran, pauses (ms)."""
     before, after = idle["gc"]["generations"], final["gc"]["generations"]
@@ -86,7 +111,7 @@ def _ms(value: float | None) -> str:
 
 
 def table_lines(r: dict[str, Any]) -> list[str]:
-    g, f, t = r["gc"], r["frames"], r["tick_lateness"]
+    g, f, t, lt = r["gc"], r["frames"], r["tick_lateness"], r["late_ticks"]
     per_gen = ", ".join(
         f"gen{i} {x['count']} (max {x['max_ms']:.1f} ms)" for i, x in enumerate(g["generations"])
     )
@@ -101,6 +126,9 @@ def table_lines(r: dict[str, Any]) -> list[str]:
         f"{_ms(t['max_ms_with_the_closing'])} with their closing); ratio to "
         f"baseline p50 {t['ratio_p50_to_baseline']:.2f}, p99 {t['ratio_p99_to_baseline']:.2f}, "
         f"max {t['ratio_max_to_baseline']:.2f}",
+        f"ticks > 5 ms   {lt['over_5ms']} in the loaded window, {lt['with_a_machine_stall']} "
+        f"with a stall of the probe beside it, {lt['server_own']} the server's own "
+        f"(max {_ms(lt['server_own_max_ms'])})",
         f"collections    {g['count']}, {g['in_tick']} inside a tick, {g['delayed_tick']} past a "
         f"deadline: {per_gen}; automatic {g['automatic']}, {g['frozen_objects']} frozen",
         f"frames skipped {'n/a' if skipped is None else f'{100 * skipped:.2f} %'} of "

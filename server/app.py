@@ -58,6 +58,7 @@ from sparring.server.output.stream import Broadcaster
 logger = logging.getLogger(__name__)
 WAKE_EARLY_S = 0.003  # the tick's wake-up ahead of its deadline (see _tick_loop)
 SWITCH_INTERVAL_S = 0.001  # see run
+LATE_TICK_S = 0.005  # a tick this late is remembered with its time (issue 14's bound)
 EXTRA_TICK_GUESS_S = 0.008  # an extra tick's cost until some were measured (2.9-8 ms here)
 
 
@@ -101,6 +102,9 @@ class Server:
         self._markers: deque[MarkersSample] = deque(maxlen=64)
         self._requests: deque[_Request] = deque(maxlen=1024)
         self.lateness_s: deque[float] = deque(maxlen=3600)
+        # (deadline on time.monotonic's clock, which is the machine's: comparable with
+        # another process's, s; lateness s) of the ticks later than LATE_TICK_S
+        self.late_ticks: deque[tuple[float, float]] = deque(maxlen=256)
         self.tick_cost_s: deque[float] = deque(maxlen=3600)  # each regular tick's compute
         self.extra_cost_s: deque[float] = deque(maxlen=600)  # ticks for plans and contacts
         self.gc_watch = GcWatch(self.now_s)
@@ -109,6 +113,7 @@ class Server:
         self._contact_ticks: set[float] = set()
         self._ticked_for_s = float("nan")  # the deadline an extra tick stood in for
         self.tick_failures = FailureLog(logger, "tick")
+        self.after_tick: list[Callable[[], None]] = []  # the edges' per-tick work (pacing)
         self._tasks: list[asyncio.Task[Any]] = []
         self._edges: list[Any] = []
         self.log = (
@@ -280,10 +285,15 @@ class Server:
             if self._ticked_for_s == deadline:  # an extra tick made this deadline's frame
                 self.lateness_s.append(0.0)
             else:
-                self.lateness_s.append(max(0.0, now - deadline))
+                late_s = max(0.0, now - deadline)
+                self.lateness_s.append(late_s)
+                if late_s > LATE_TICK_S:
+                    self.late_ticks.append((self._t0 + deadline, late_s))
                 self.gc_watch.where = "tick"
                 self._timed_step(now, "tick", self.tick_cost_s)
                 self.gc_watch.where = "loop"
+            for call in self.after_tick:
+                call()
             deadline += period
             if self.now_s() > deadline + period:
                 deadline = self.now_s()  # fell behind by more than a tick: do not try to catch up
@@ -468,6 +478,7 @@ async def run(
     guard = ConnectionGuard.for_config(cfg)  # the fd budget, refused before anything starts
     bound = bound or startup.bind(cfg)
     server = Server(cfg, library, characters, planner, bound)
+    server.after_tick.append(guard.pacer.release)  # new connections read a few per tick
     config = uvicorn.Config(
         create_app(server, guard),
         host=cfg.host,

@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import time
 from collections.abc import AsyncIterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
+import anyio.to_thread
 import numpy as np
 from fastapi import Depends, FastAPI, Header, HTTPException, Query, Request, WebSocket
 from fastapi import Path as PathParam
@@ -112,6 +114,9 @@ def create_app(server: Server, connections: ConnectionGuard | None = None) -> Fa
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
         await server.start()
         bodies.warm(server.world.characters.values())  # after the planner's warm-up
+        # The route thread pool's first use imports anyio's backend and starts a thread
+        # (15-22 ms in one loop turn): done here, not under the first viewer's body request.
+        await anyio.to_thread.run_sync(lambda: None)
         try:
             yield
         finally:
@@ -129,7 +134,8 @@ def create_app(server: Server, connections: ConnectionGuard | None = None) -> Fa
     app.add_middleware(StreamBuffers)  # outermost: it needs uvicorn's own send
     _count_errors(app, record)
 
-    def supervisor(authorization: str | None = Header(default=None)) -> None:
+    async def supervisor(authorization: str | None = Header(default=None)) -> None:
+        # async: a plain def dependency would be run in a thread, one hop per order
         if not bearer_ok(server.token, authorization):
             raise HTTPException(401, "supervisor token required: Authorization: Bearer TOKEN")
 
@@ -259,6 +265,13 @@ def _costs(name: str, seconds: np.ndarray) -> dict[str, float | None]:
     }
 
 
+def _late_ticks(server: Server, window_s: float) -> list[list[float]]:
+    """[deadline on the machine's monotonic clock (s), lateness (ms)] of the ticks over
+    ``LATE_TICK_S`` in the window: a benchmark lines them up with another process's stalls."""
+    since = time.monotonic() - window_s
+    return [[t, late * 1e3] for t, late in server.late_ticks if t >= since]
+
+
 def _health(server: Server, window_s: float) -> dict[str, Any]:
     n = max(1, int(window_s * server.cfg.rate_hz))
     slots = list(server.stream.clients)
@@ -272,6 +285,7 @@ def _health(server: Server, window_s: float) -> dict[str, Any]:
         "rate_hz": server.cfg.rate_hz,
         **_costs("tick_late", np.array(server.lateness_s)[-n:]),  # how late each tick started
         **_costs("tick_cost", np.array(server.tick_cost_s)[-n:]),
+        "late_ticks": _late_ticks(server, window_s),
         "extra_ticks": len(server.extra_cost_s),  # the last 600 at most
         **_costs("extra_tick_cost", np.array(server.extra_cost_s)),
         "stream_clients": len(slots),

@@ -36,6 +36,7 @@ from uvicorn.protocols.http.h11_impl import H11Protocol
 from uvicorn.server import ServerState
 
 from sparring.server.config import Config, ConfigError
+from sparring.server.output.pacing import HandshakePacer
 from sparring.server.ratelog import RateLimiter, limit_loggers
 
 logger = logging.getLogger(__name__)
@@ -124,6 +125,7 @@ class ConnectionGuard:
         self.header_timeout_s = header_timeout_s
         self.keep_alive_s = keep_alive_s
         self.stats = ConnectionStats()
+        self.pacer = HandshakePacer()  # its release is called by the tick loop (app.run)
         self.state: ServerState | None = None  # uvicorn's: its set of open connections
         self.idle: dict[GuardedH11Protocol, None] = {}  # oldest first
         self._limiter = RateLimiter()
@@ -177,6 +179,7 @@ class ConnectionGuard:
             "header_timeouts": self.stats.header_timeouts,
             "header_timeout_s": self.header_timeout_s,
             "keep_alive_s": self.keep_alive_s,
+            "pacing": self.pacer.summary(),
         }
 
 
@@ -192,6 +195,7 @@ class GuardedH11Protocol(H11Protocol):
             self._refused = True  # never registered: uvicorn's bookkeeping is skipped
             return
         super().connection_made(transport)
+        self.guard.pacer.hold(transport)
         self._wait_for_head()
 
     def connection_lost(self, exc: Exception | None) -> None:
