@@ -65,8 +65,13 @@ def bend_direction(axis: ArrayLike, pole: ArrayLike) -> Array:
     e = np.asarray(axis, dtype=np.float64)
     p = np.asarray(pole, dtype=np.float64)
     perp = p - np.sum(p * e, axis=-1, keepdims=True) * e
+    # A pole nearly along the axis leaves a tiny remainder made mostly of rounding, still
+    # partly along the axis (a bone 1.6e-7 too long): projected again, and judged
+    # against the pole's own length.
+    perp = perp - np.sum(perp * e, axis=-1, keepdims=True) * e
     unit, n = _unit(perp)
-    return np.where((n > 1e-9)[..., None], unit, _any_perpendicular(e))
+    usable = n > 1e-7 * np.maximum(np.linalg.norm(p, axis=-1), 1.0)
+    return np.where(usable[..., None], unit, _any_perpendicular(e))
 
 
 def clamp_reach(

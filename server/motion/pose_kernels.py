@@ -200,8 +200,9 @@ def _any_perpendicular(e: Array) -> Array:
 
 @_jit
 def _bend_direction(e: Array, pole: Array) -> Array:
-    unit, n = _unit(pole - np.sum(pole * e) * e, _TINY)
-    return unit if n > 1e-9 else _any_perpendicular(e)
+    perp = pole - np.sum(pole * e) * e
+    unit, n = _unit(perp - np.sum(perp * e) * e, _TINY)  # projected twice, as ik.bend_direction
+    return unit if n > 1e-7 * max(np.sqrt(np.sum(pole * pole)), 1.0) else _any_perpendicular(e)
 
 
 @_jit

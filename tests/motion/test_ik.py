@@ -44,6 +44,15 @@ def test_any_target_clamps_without_nan_and_keeps_lengths(root, target, l1, l2, p
     assert np.linalg.norm(sol.end_m - root) <= (l1 + l2) * (1 - 1e-3) + 1e-12
 
 
+def test_a_pole_almost_along_the_chain_keeps_the_bone_lengths():
+    # Found by hypothesis: the pole's remainder across the axis was mostly rounding, so
+    # the bend had a component along the axis and the upper bone came out 1.6e-7 long.
+    root, pole = np.array([0.0, 1.0, 1.0]), np.array([0.0, 1.0, 1.0])
+    sol = ik.solve(root, [1e-9, 0.0, 0.0], 1.0, 1.0, pole)
+    assert abs(np.linalg.norm(sol.mid_m - root) - 1.0) < 1e-12
+    assert abs(np.linalg.norm(sol.end_m - sol.mid_m) - 1.0) < 1e-12
+
+
 def test_unreachable_target_stops_on_the_ray_short_of_straight():
     sol = ik.solve([0.0, 0.0, 0.0], [0.0, -3.0, 0.0], 0.5, 0.5, [0.0, 0.0, 1.0])
     np.testing.assert_allclose(sol.end_m, [0.0, -0.999, 0.0], atol=1e-12)
