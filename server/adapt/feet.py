@@ -21,6 +21,10 @@ CONTACT_HEIGHT_M = 0.035
 CONTACT_SPEED_M_S = 0.35
 RAMP_FRAMES = 4
 GAP_FRAMES = 3
+BALL_HEIGHT_M = 0.09  # a still foot up on its ball (a front kick's support) is planted
+BALL_SPEED_M_S = 0.25
+FOOT_FLOOR_M = 0.06  # one foot's floor at most this far above the other's (see detect)
+STEP_M = 0.04  # a support foot's lift that moves it further than this is a step (hop, skip)
 
 
 def detect(
@@ -30,13 +34,23 @@ def detect(
     speed_m_s: float = CONTACT_SPEED_M_S,
 ) -> NDArray[np.bool_]:
     """``(F, 2)`` planted flags from ``(F, 2, 3)`` ball-of-foot positions: low above
-    the clip's lowest foot and slow horizontally, short lifts closed."""
-    floor = np.min(toe_base_m[..., 1])  # captures put their floor anywhere near 0
-    low = toe_base_m[..., 1] < floor + height_m
+    the foot's own floor and slow horizontally, or a little higher (the heel up, the
+    foot on its ball) and still; short lifts closed.
+
+    Captures put their floor anywhere near 0, and not at the same height under each
+    foot: a marker set can rest one ball of the foot 4-5 cm above the other's
+    (accad-male2's left foot in the push kicks), which one floor for both would never
+    see planted. Each foot's floor is its own lowest point, at most ``FOOT_FLOOR_M``
+    above the lowest of both (a foot never put down is not planted at its lowest)."""
+    lowest = np.min(toe_base_m[..., 1], axis=-2)  # (2,) per foot
+    floor = np.minimum(lowest, np.min(lowest) + FOOT_FLOOR_M)
+    above = toe_base_m[..., 1] - floor
     step = np.diff(toe_base_m[..., [0, 2]], axis=0)
     v = np.linalg.norm(step, axis=-1) / dt_s
     speed = np.concatenate((v[:1], np.maximum(v[1:], v[:-1]), v[-1:]), axis=0)
-    return fill_gaps(np.asarray(low & (speed < speed_m_s)))
+    flat = (above < height_m) & (speed < speed_m_s)
+    ball = (above < BALL_HEIGHT_M) & (speed < BALL_SPEED_M_S)  # heel up, on the ball
+    return fill_gaps(np.asarray(flat | ball))
 
 
 def fill_gaps(planted: NDArray[np.bool_], max_gap: int = GAP_FRAMES) -> NDArray[np.bool_]:
@@ -62,6 +76,27 @@ def _runs(planted: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray[np.int
 def _last_planted(planted: NDArray[np.bool_]) -> NDArray[np.int64]:
     idx = np.arange(planted.shape[0])[:, None]
     return np.maximum.accumulate(np.where(planted, idx, -1), axis=0)
+
+
+def hold_support(
+    planted: NDArray[np.bool_], free_toe_base_m: Array, side: int, first: int, last: int,
+    step_m: float = STEP_M,
+) -> NDArray[np.bool_]:
+    """``planted`` ``(F, 2)`` with foot ``side`` held from ``first`` to ``last`` (a strike's
+    support), except across lifts in which the capture moves it: where the scaled free
+    ball of the foot (``(..., F, 2, 3)``, any character's) lands more than ``step_m`` from
+    where it left, horizontally, the performer hopped, skipped or stepped in, and pinning
+    the foot through it would pull the hips down to the foot left behind."""
+    out = planted.copy()
+    held = out[first : last + 1, side]
+    runs = np.flatnonzero(np.diff(np.concatenate(([1], held.astype(np.int8), [1]))))
+    xz = free_toe_base_m[..., first : last + 1, side, :][..., [0, 2]]
+    for a, b in zip(runs[::2], runs[1::2], strict=True):  # lifts [a, b) inside the window
+        before, after = max(a - 1, 0), min(b, held.size - 1)
+        moved = np.linalg.norm(xz[..., after, :] - xz[..., before, :], axis=-1)
+        if np.max(moved) <= step_m:
+            held[a:b] = True
+    return out
 
 
 def weights_and_anchors(

@@ -132,13 +132,15 @@ def adapt(
     strike of ``order`` hits
     ``target_m`` (``(3,)`` or ``(*B, 3)``, root frame) at frame ``contact``; ``body``
     of shape ``()`` or ``(C,)`` (C characters). ``support`` (0 left, 1 right; default
-    from ``support_side``) is held planted from the first to the last solved frame."""
+    from ``support_side``) is held planted from the first to the last solved frame, but
+    for the capture's own steps on it (``feet.hold_support``)."""
     body = body.per_character(1) if body.shape else body
     first, last = window(order, planted, contact)
     support = support_side(order, planted, first, last) if support is None else support
-    planted = planted.copy()
-    planted[first : last + 1, support] = True  # the support foot holds for the whole strike
-    posed = dc.decode(rep, body, plan_feet(rep, body, planted, start_feet_m))
+    free = ft.toe_bases(dc.decode(rep, body).gpos_m)
+    # The support foot holds for the whole strike, unless the capture steps on it.
+    planted = ft.hold_support(planted, free, support, first, last)
+    posed = dc.decode(rep, body, ft.plan(free, planted, start_feet_m))
     c = sv.chain(order)
     w = sv.displacement_weights(rep.shape[0], first, contact, last)
     eff = posed.gpos_m[..., c.effector, :]

@@ -165,4 +165,17 @@ def from_motion(
     poses = features.clip_postures(features.humanoid_cloud(motion), facing_rad)
     strike = gpos[:, skel.index(joint)] if is_strike else np.zeros((motion.n_frames, 3))
     lead = round(MIN_LEAD_S.get(kind, 0.0) / motion.frame_time_s) if is_strike else 0
+    if is_strike:
+        lead = stance_lead(features.humanoid_planted(motion), contact, lead)
     return ClipFeatures(name, kind, side, joint, contact, poses, roots, strike, lead, defence)
+
+
+def stance_lead(planted: NDArray[np.bool_], contact: int, lead: int) -> int:
+    """Frames before ``contact`` the last start frame is: at least ``lead``, and back to
+    the last frame with both feet planted (``planted`` ``(F, 2)``), so a strike starts
+    from a stance. A start after the kicking foot's lift-off, or in the middle of a skip
+    in, has the blend from the guard throw a foot the capture had already moved (a push
+    kick entered 0.3 s before contact: the kicking foot from the floor to head height in
+    9 frames, the support foot dragged 0.7 m). A clip with no such frame keeps ``lead``."""
+    both = np.flatnonzero(planted[: max(contact + 1 - lead, 0), :].all(axis=1))
+    return contact - int(both[-1]) if both.size else lead

@@ -119,6 +119,14 @@ def humanoid_cloud(motion: Motion) -> F64:
     return draw(rp.encode(clip.gpos_m, clip.grot, clip.body))
 
 
+def humanoid_planted(motion: Motion) -> NDArray[np.bool_]:
+    """``(F, 2)`` the feet's contacts (left, right) on the humanoid, as the planner sees
+    them (``offline.Clip.planted``)."""
+    from sparring.server.adapt import offline
+
+    return offline.clip_of(motion).planted()
+
+
 def role_joints(skeleton: Skeleton) -> dict[str, str]:
     """Role -> joint name for this skeleton's convention (JointMapError if none fits)."""
     return dict(joint_map.detect(skeleton).names)

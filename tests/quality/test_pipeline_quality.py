@@ -162,7 +162,6 @@ FAILING: dict[tuple[str, str], str] = {
     "or steps on it",
     ("accad", "contact_skating"): "9.1 cm, kid punch-left Male2_E16_BodyJabLeft, 69/72: the "
     "capture's own foot travel after the solved window",
-    ("accad", "joint_speed"): "16.5 m/s, giant kick-left Male2_G8_RoundhouseLeft, 3/72",
     ("accad", "flips"): "5 elbow flips, giant punch-left Male2_E7_UppercutLeft, 14/72",
     ("bandai", "support_skating"): "2.1 cm, lanky punch-right punch_normal_002, 9/72: the "
     "support foot shuffles under the pinned plant during the punch",

@@ -44,3 +44,25 @@ def test_the_roundhouse_is_no_longer_entered_four_frames_before_contact(accad: D
     # the floor to head height in two frames.
     lead = _leads_s(accad)["Male2_G8_RoundhouseLeft"]
     assert lead >= clips.MIN_LEAD_S["kick"] and np.isclose(lead * 30, round(lead * 30))
+
+
+@pytest.mark.parametrize(
+    ("flags", "contact", "lead", "want"),
+    [
+        ("BBBBBBLL..", 9, 2, 4),  # the last frame with both feet down is 5
+        ("BBBBBBBBBB", 9, 2, 2),  # both down throughout: the time rule decides
+        ("BBB.BBBL..", 9, 3, 3),  # the time rule's own start (6) is a stance already
+        ("RRRRRR....", 9, 2, 2),  # never both down: the time rule
+    ],
+)
+def test_a_strike_starts_from_a_stance(flags: str, contact: int, lead: int, want: int) -> None:
+    planted = np.array([[c in "BL", c in "BR"] for c in flags])
+    assert clips.stance_lead(planted, contact, lead) == want
+
+
+def test_the_push_kick_starts_before_its_skip_in(accad: Database) -> None:
+    # Male2_G17_PushKickLeft: the rear foot skips in 0.6-0.3 s before contact and the
+    # kicking foot lifts 0.37 s before it; a start after either threw the feet.
+    i = [c.name for c in accad.clips].index("Male2_G17_PushKickLeft")
+    frames = accad.pose_frame[accad.pose_clip == i]
+    assert accad.clips[i].contact_frame - int(frames.max()) >= 18  # 0.6 s at 30 Hz
