@@ -307,6 +307,13 @@ def soak_100(sk: R | None) -> str:
     )
 
 
+def soak_300(sk: R | None) -> str:
+    if sk is None:
+        return ""
+    head = "\nAnd at 300 viewers (issue 14: p99 within 5 ms there, no bound on the max):\n\n"
+    return head + soak(sk)
+
+
 def spar(sp: R | None) -> str:
     if sp is None:
         return "Not measured in this run (`sparring bench spar`).\n"
@@ -366,6 +373,7 @@ def report(r: dict[str, R], pngs: dict[str, str]) -> str:
         "## 6. Fighters per tick at 60 Hz\n", fighters(r["fighters"], pngs["fighters"]),
         "## 7. Filmstrips\n", filmstrips(r["filmstrip"]),
         "## 8. Soak\n", soak(r["soak"]), soak_100(r.get("soak_100")),
+        soak_300(r.get("soak_300")),
         "## 9. The user strikes back\n", spar(r.get("spar")),
         "## 10. Following the user\n", following(r.get("following")),
         "## 11. Notes\n", NOTES,

@@ -65,6 +65,7 @@ class Settings:
     soak: bench_soak.Load = field(default_factory=bench_soak.Load)
     # issue 14's loads: its tick targets are for 100 viewers (and 300)
     soak_100: bench_soak.Load = field(default_factory=lambda: bench_soak.Load(viewers=100))
+    soak_300: bench_soak.Load = field(default_factory=lambda: bench_soak.Load(viewers=300))
     spar: bench_spar.Settings = field(default_factory=bench_spar.Settings)
     following: following.Settings = field(default_factory=following.Settings)
 
@@ -79,6 +80,8 @@ class Settings:
             soak=bench_soak.Load(seconds=1.0, viewers=2, slow=1, flood_pps=200.0, idle_s=0.5,
                                  warmup_s=0.5),
             soak_100=bench_soak.Load(seconds=1.0, viewers=3, slow=1, flood_pps=200.0,
+                                     idle_s=0.5, warmup_s=0.5),
+            soak_300=bench_soak.Load(seconds=1.0, viewers=4, slow=1, flood_pps=200.0,
                                      idle_s=0.5, warmup_s=0.5),
             spar=bench_spar.Settings(seconds=6.0, levels=(5,)),
             following=following.Settings(seconds=5.0, characters=("kid",)),
@@ -113,6 +116,7 @@ def sections(s: Settings, out: Path) -> dict[str, Callable[[], dict[str, Any]]]:
         "filmstrip": lambda: _filmstrips(out),
         "soak": lambda: _soak(s.soak),
         "soak_100": lambda: _soak(s.soak_100),
+        "soak_300": lambda: _soak(s.soak_300),
         "spar": lambda: _spar(s.spar),
         "following": lambda: _following(s.following, out),
     }

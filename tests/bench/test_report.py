@@ -55,7 +55,7 @@ def test_every_image_the_report_links_exists_and_is_a_png(out: Path) -> None:
 
 def test_raw_json_holds_the_figures_the_report_shows(out: Path) -> None:
     for name in ("search", "adapt", "latency", "serverlat", "fighters", "order_path",
-                 "accuracy", "filmstrip", "soak", "soak_100", "spar", "following",
+                 "accuracy", "filmstrip", "soak", "soak_100", "soak_300", "spar", "following",
                  "meta"):  # fmt: skip
         json.loads((out / f"{name}.json").read_text(encoding="utf-8"))
     acc = json.loads((out / "accuracy.json").read_text(encoding="utf-8"))
