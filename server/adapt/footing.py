@@ -43,6 +43,10 @@ Array = NDArray[np.float64]
 Pose = tuple[Array, Array]
 RELEASE_S = 0.1
 RELEASE_SHARE = 0.7
+# ... and at least as long as a person's swing takes over the distance to make up: a foot
+# 1 m from where a step's clip has it (a step out of a capture's kick) decayed in 0.1 s
+# and whipped across at 15-20 m/s. 3 m/s on average is about 5.6 m/s at the smoothstep's peak.
+RELEASE_M_S = 3.0
 LIFT_SHARE = 0.25  # ... its first quarter lifting the foot where it stood, not sliding it
 SETTLE_M = 0.06
 SETTLE_RAD = np.radians(12.0)
@@ -119,7 +123,10 @@ class _Foot:
         self.spot = self.held(now_s)
         rot = quat.mul(self.spot[1], quat.inv(free[1]))
         self.offset, self.moved_s, self.settling = (self.spot[0] - free[0], rot), now_s, settling
-        self.release_s = SETTLE_S if settling else max(RELEASE_S, RELEASE_SHARE * swing_s)
+        gap_m = float(np.linalg.norm(self.offset[0][[0, 2]]))
+        self.release_s = SETTLE_S if settling else max(
+            RELEASE_S, RELEASE_SHARE * swing_s, gap_m / RELEASE_M_S
+        )
         self.left, self.spot, self.landing = self.spot, None, None
 
     def target(self, free: Pose, now_s: float) -> Pose:

@@ -145,3 +145,19 @@ def test_the_hips_come_down_gradually_for_a_held_foot_out_of_reach() -> None:
         assert drops[-1] == pytest.approx(footing.MAX_DROP_M)  # it needed more than that
         assert np.diff(np.r_[0.0, drops]).max() <= footing.DROP_M_S * DT + 1e-12
         np.testing.assert_allclose(_balls(out)[:, [0, 2]], start[:, [0, 2]], atol=0.02)
+
+
+def test_a_foot_far_from_the_clips_catches_up_no_faster_than_a_swing() -> None:
+    """A foot leaving a spot 0.6 m from where the clip has it, the swing's length unknown:
+    it makes the distance up over ``gap / RELEASE_M_S`` (0.2 s), not ``RELEASE_S`` (0.1 s,
+    15-20 m/s at its peak, seen stepping out of a captured kick)."""
+    f = footing.Footing()
+    f.apply(SKEL, _pose(0.0), np.array([True, True]), 0.0, False)
+    f.apply(SKEL, _pose(0.6), np.array([True, True]), DT, False)
+    balls = np.array([_balls(f.apply(SKEL, _pose(0.6), np.array([False, True]), k * DT, False))[0]
+                      for k in range(2, 2 + round(0.4 / DT))])  # fmt: skip
+    behind = np.abs(balls[:, 0] - _balls(_pose(0.6))[0, 0])
+    k_done = int(np.argmax(behind < 1e-9))
+    assert k_done * DT >= 0.6 / footing.RELEASE_M_S - DT
+    peak_m_s = np.max(np.abs(np.diff(balls[:, 0]))) / DT
+    assert peak_m_s <= 2.0 * footing.RELEASE_M_S  # the smoothstep's peak is 1.875 x the mean
