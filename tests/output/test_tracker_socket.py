@@ -184,11 +184,17 @@ def test_the_newest_tracker_takes_over_and_the_one_before_is_closed(live: Live) 
 
 
 def test_a_flood_is_closed(live: Live) -> None:
-    with _authed(live) as ws, pytest.raises(ConnectionClosed) as info:
-        for _ in range(2000):
-            ws.send(_pose([0.2, 1.6, 0.5], hands=False))
-        _closed(ws)
-    assert info.value.rcvd is not None and info.value.rcvd.code == 1008
+    with _authed(live) as ws:
+        # The close comes either while the flood is still being sent, or after it: both
+        # count (CI once saw the second, which the test read as no close at all).
+        try:
+            for _ in range(2000):
+                ws.send(_pose([0.2, 1.6, 0.5], hands=False))
+        except ConnectionClosed as exc:
+            closed = exc
+        else:
+            closed = _closed(ws)
+    assert closed.rcvd is not None and closed.rcvd.code == 1008
     assert _rejects(live)["flood-closed"] >= 1
 
 
