@@ -290,10 +290,10 @@ def headlines(r: dict[str, R]) -> str:
     )
 
 
-def soak(sk: R) -> str:
+def soak(sk: R, raw: str = "soak.json") -> str:
     load = ", ".join(f"{k} {v}" for k, v in sk["load"].items())
     return (
-        f"`sparring bench soak` ({load}), as it prints its figures (raw in soak.json):\n\n"
+        f"`sparring bench soak` ({load}), as it prints its figures (raw in {raw}):\n\n"
         f"```\n{sk['table']}\n```\n"
     )
 
@@ -303,7 +303,8 @@ def soak_100(sk: R | None) -> str:
         return ""
     return (
         "\nAt issue 14's load, with a probe process (`sparring.bench.hiccup`) ticking beside "
-        "the server to show the machine's own stalls over the same window:\n\n" + soak(sk)
+        "the server to show the machine's own stalls over the same window:\n\n"
+        + soak(sk, "soak_100.json")
     )
 
 
@@ -311,7 +312,7 @@ def soak_300(sk: R | None) -> str:
     if sk is None:
         return ""
     head = "\nAnd at 300 viewers (issue 14: p99 within 5 ms there, no bound on the max):\n\n"
-    return head + soak(sk)
+    return head + soak(sk, "soak_300.json")
 
 
 def spar(sp: R | None) -> str:

@@ -79,7 +79,8 @@ class Fighter:
         self.state = State.GUARD
         self._cache: dict[tuple[str, str], Motion] = {}
         self._stance: dict[str, NDArray[np.float64]] = {}  # per character: stance_offset
-        #: (pose faded from, start s, length s, the clip pose it is an offset from or None)
+        #: (pose faded from, start s, length s, the clip pose it is an offset from: None
+        #: until the fade's first tick takes the clip's pose then)
         self._fade: tuple[sampling.Pose, float, float, sampling.Pose | None] | None = None
         self._last_pose: sampling.Pose | None = None
         self._shown: tuple[float, sampling.Pose] | None = None  # the pose of the last now_s

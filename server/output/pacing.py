@@ -49,7 +49,8 @@ class HandshakePacer:
 
     def hold(self, transport: asyncio.Transport) -> None:
         """Called as a connection is made: read it now, or pause it until a later tick."""
-        if self._allowance > 0 and not self._waiting:
+        # Allowance left means none waits: ``release`` keeps some only once the queue is empty.
+        if self._allowance > 0:
             self._allowance -= 1
             return
         # Paused before asyncio adds its reader (connection_made runs first): nothing is read.

@@ -162,11 +162,12 @@ def from_motion(
         start = max(0, contact - MAX_LEAD_FRAMES)
         facing_rad = features.estimate_facing(gpos, skel, roles, joint, start, contact)
     roots = features.root_frames(gpos[:, skel.index(roles["hips"])], facing_rad)
-    poses = features.clip_postures(features.humanoid_cloud(motion), facing_rad)
+    cloud, planted = features.humanoid_cloud_and_contacts(motion)
+    poses = features.clip_postures(cloud, facing_rad)
     strike = gpos[:, skel.index(joint)] if is_strike else np.zeros((motion.n_frames, 3))
     lead = round(MIN_LEAD_S.get(kind, 0.0) / motion.frame_time_s) if is_strike else 0
     if is_strike:
-        lead = stance_lead(features.humanoid_planted(motion), contact, lead)
+        lead = stance_lead(planted, contact, lead)
     return ClipFeatures(name, kind, side, joint, contact, poses, roots, strike, lead, defence)
 
 

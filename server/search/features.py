@@ -113,18 +113,16 @@ def draw(rep: rp.Rep) -> F64:
 def humanoid_cloud(motion: Motion) -> F64:
     """``(F, P, 3)`` canonical posture points of every frame, world axes (any skeleton:
     the humanoid as is, a capture through its joint map, as ``offline.clip_of``)."""
+    return humanoid_cloud_and_contacts(motion)[0]
+
+
+def humanoid_cloud_and_contacts(motion: Motion) -> tuple[F64, NDArray[np.bool_]]:
+    """``humanoid_cloud`` and the ``(F, 2)`` feet's contacts (left, right) on the humanoid
+    as the planner sees them (``offline.Clip.planted``), from one conversion."""
     from sparring.server.adapt import offline
 
     clip = offline.clip_of(motion)
-    return draw(rp.encode(clip.gpos_m, clip.grot, clip.body))
-
-
-def humanoid_planted(motion: Motion) -> NDArray[np.bool_]:
-    """``(F, 2)`` the feet's contacts (left, right) on the humanoid, as the planner sees
-    them (``offline.Clip.planted``)."""
-    from sparring.server.adapt import offline
-
-    return offline.clip_of(motion).planted()
+    return draw(rp.encode(clip.gpos_m, clip.grot, clip.body)), clip.planted()
 
 
 def role_joints(skeleton: Skeleton) -> dict[str, str]:
