@@ -113,6 +113,9 @@ def _feet(ankle: Array, rot: Array, off: Array, feet: FootTargets) -> Array:
     w = feet.weight[..., None]
     tb = w * feet.pos_m + (1.0 - w) * free
     tb[..., 1] = np.maximum(w[..., 0] * floor_y + (1.0 - w[..., 0]) * free[..., 1], floor_y)
+    # A foot pitched toes-up stands on its heel: the ankle no lower than on a flat foot.
+    heel_y = FLOOR_CLEARANCE_M - off[..., bd.TOE_BASES, 1] + off_tb[..., 1]
+    tb[..., 1] = np.maximum(tb[..., 1], heel_y)
     return tb - off_tb
 
 

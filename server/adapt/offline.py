@@ -128,7 +128,7 @@ def run(
     _, begin = blend.sync(np.ones((LEAD_FRAMES, 2), bool), 0, planted, support, start)
     begin = start if begin < 0 or begin >= contact else begin
     end = pipeline.strike_end(len(clip.gpos_m), begin, contact, clip.frame_time_s)
-    rep = rp.encode(clip.gpos_m[begin:end], clip.grot[begin:end], clip.body)
+    rep = rp.encode_clip(clip.gpos_m[begin:end], clip.grot[begin:end], clip.body)
     body = bd.body_of(character.skeleton)
     t0 = time.perf_counter()  # the offline driver times the adaptation for its report
     s = pipeline.adapt(

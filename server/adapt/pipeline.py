@@ -35,6 +35,8 @@ class Strike:
         residual_m: ``(...)`` strike point to target at contact; reachable: ``(...)``.
         parts: ``(..., F)`` body parts the solver used per frame (0 = not solved).
         window: (first, last) frame the displacement d(t) is non-zero on.
+        planted: ``(F, 2)`` the contacts the feet were planted from: the capture's, with
+            the support foot held over ``window`` but for the capture's own steps on it.
     """
 
     lrot: Array
@@ -46,6 +48,7 @@ class Strike:
     reachable: NDArray[np.bool_]
     parts: NDArray[np.int64]
     window: tuple[int, int]
+    planted: NDArray[np.bool_]
 
 
 def window(order: str, planted: NDArray[np.bool_], contact: int) -> tuple[int, int]:
@@ -159,4 +162,5 @@ def adapt(
     parts[..., active] = solved.parts
     lrot, lpos = dc.local(out, body)
     res = np.linalg.norm(g[..., contact, c.effector, :] - np.asarray(target_m), axis=-1)
-    return Strike(lrot, lpos, g, c.effector, contact, res, res < sv.REACHED_M, parts, (first, last))
+    reached = res < sv.REACHED_M
+    return Strike(lrot, lpos, g, c.effector, contact, res, reached, parts, (first, last), planted)

@@ -132,3 +132,34 @@ def encode(gpos_m: Array, grot: Array, body: Body) -> Rep:
     l_vec = vec.unrotate(frames, d - p) / (a_m + b_m)[..., None]
     alpha = limb.swivel_angle(p, m, d, swivel_refs(frames))
     return Rep(root / leg, grot, spine, spline.knots(body.spine_m()), l_vec, alpha)
+
+
+#: A limb bent less than this has no swivel to speak of: its middle joint lies almost on
+#: the root -> end line, so the angle is noise (Bandai's straight punches turn it 100-120
+#: degrees in a frame), which a character whose arm stays bent would show as an elbow
+#: swinging round. At 10 degrees the Bandai grid's strikes with a flip went from 54 to
+#: 26 of 72 (accad's stayed at 21); at 20-45 degrees accad's rose to 27-29.
+STRAIGHT_RAD = np.deg2rad(10.0)
+
+
+def steady_swivel(alpha: Array, bend_rad: Array) -> Array:
+    """Swivels ``(F, 4)`` over a clip's frames with those of nearly straight limbs
+    (``bend_rad`` ``(F, 4)`` under ``STRAIGHT_RAD``) interpolated, unwrapped, between
+    the nearest bent frames (held past the ends); a limb never bent keeps its own."""
+    out = np.array(alpha, dtype=np.float64)
+    idx = np.arange(alpha.shape[0])
+    for k in range(alpha.shape[1]):
+        bent = bend_rad[:, k] >= STRAIGHT_RAD
+        if bent.any() and not bent.all():
+            out[:, k] = np.interp(idx, idx[bent], np.unwrap(alpha[bent, k]))
+    return out
+
+
+def encode_clip(gpos_m: Array, grot: Array, body: Body) -> Rep:
+    """``encode`` of a clip's frames ``(F, J, 3)``, ``(F, J, 4)``, with ``steady_swivel``."""
+    rep = encode(gpos_m, grot, body)
+    p, m, d = (gpos_m[..., ix, :] for ix in (bd.LIMB_ROOT, bd.LIMB_MID, bd.LIMB_END))
+    u, w = m - p, d - m
+    bend = np.arctan2(vec.norm(np.cross(u, w)), vec.dot(u, w))
+    alpha = steady_swivel(rep.limb_alpha, bend)
+    return Rep(rep.root_n, rep.rot, rep.spine_n, rep.spine_u, rep.limb_l, alpha)

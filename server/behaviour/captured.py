@@ -122,7 +122,7 @@ def adapted(clip: offline.Clip, character: Character, start_feet_m: Array) -> Mo
     """The whole ``clip`` on ``character``, its planted feet held (``(2, 3)`` balls of the
     feet where the contacts under way at frame 0 stand), at the clip's frame time."""
     body = bd.body_of(character.skeleton)
-    rep = rp.encode(clip.gpos_m, clip.grot, clip.body)
+    rep = rp.encode_clip(clip.gpos_m, clip.grot, clip.body)
     plan = pipeline.plan_feet(rep, body, clip.planted(), start_feet_m)
     lrot, lpos = dc.local(dc.decode(rep, body, plan), body)
     return Motion.from_root(character.skeleton, lpos[:, 0], lrot, clip.frame_time_s)

@@ -190,7 +190,7 @@ class Planner:
         lead = round(MIN_LEAD_S / clip.frame_time_s)
         begin = max(0, min(begin, contact - lead))
         end = pipeline.strike_end(len(clip.gpos_m), begin, contact, clip.frame_time_s)
-        rep = rp.encode(clip.gpos_m[begin:end], clip.grot[begin:end], clip.body)
+        rep = rp.encode_clip(clip.gpos_m[begin:end], clip.grot[begin:end], clip.body)
         skel = character.skeleton
         s = pipeline.adapt(
             rep,

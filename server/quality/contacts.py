@@ -7,12 +7,14 @@ point is in contact while it is low (below its standing height, see
 Speed is part of the rule because captured feet shuffle along the floor between
 stances (ACCAD's advances keep the ankle within 2 cm of its standing height): a
 foot moving faster than 1 cm per frame at 30 Hz is stepping, not standing. So this
-figure does not see a planted foot that glides faster than that; the strike's
-known support foot is measured over its whole window separately (``path_length_m``),
+figure does not see a planted foot that glides faster than that; a strike's support
+foot is measured over the runs the pipeline holds it in separately (``path_length_m``),
 and pops show in the speeds.
 
-Skating of a contact: the point's horizontal path length over the run. A foot's
-skating: the largest over its points and contacts.
+A foot is in contact while any of its points is (``detect``). Skating of a
+contact: the horizontal path length over the run of the foot's stillest point, so a
+foot turning on its ball or heel (a pivot) does not count as sliding, and a foot whose
+points all travel does. A foot's skating: the largest over its contacts.
 """
 
 from __future__ import annotations
@@ -29,13 +31,13 @@ CONTACT_SPEED_M_S = 0.3
 
 @dataclass(frozen=True, eq=False)
 class Contacts:
-    """Contacts of ``P`` foot points.
+    """Contacts of ``P`` feet (or foot points taken one by one).
 
     Attributes:
-        in_contact: ``(F, P)`` whether each point is in a contact at each frame.
+        in_contact: ``(F, P)`` whether each foot is in a contact at each frame.
         skating_m: ``(P,)`` largest horizontal travel during one contact (0 if none).
         count: ``(P,)`` number of contacts.
-        per_contact_m: ``(sum(count),)`` each contact's horizontal travel, point by point.
+        per_contact_m: ``(sum(count),)`` each contact's horizontal travel, foot by foot.
     """
 
     in_contact: NDArray[np.bool_]
@@ -84,13 +86,21 @@ def detect(
     height_m: float = CONTACT_HEIGHT_M,
     speed_m_s: float = CONTACT_SPEED_M_S,
 ) -> Contacts:
-    """Contacts of ``(F, P, 3)`` foot points whose standing heights are ``(P,)``."""
+    """Contacts of ``N`` feet, from ``(F, N, K, 3)`` points of each (heel, ball) whose
+    standing heights are ``(N, K)``: a foot is in contact while any of its points is,
+    and a contact skates by the least horizontal travel of its points over the run.
+
+    A foot pivoting on its ball (or rocking on its heel) turns about a still point and
+    does not slide: the heel of a boxer's rear foot swinging out in a hook travels 5-10 cm
+    low and slow, under the ball that holds the floor."""
+    f, n, k = points_m.shape[:3]
     low = points_m[..., 1] < np.asarray(standing_m) + height_m
-    contact = low & (horizontal_speed(points_m, dt_s) < speed_m_s)
-    ids = _run_ids(contact)
-    step = np.vstack((steps_m(points_m), np.zeros((1, contact.shape[1]))))
-    step[:-1] *= (ids[1:] == ids[:-1]) & (ids[1:] > 0)  # both frames in one contact
-    travel = _per_run(ids, step)[:, 1:]
+    point = low & (horizontal_speed(points_m, dt_s) < speed_m_s)  # (F, N, K)
+    ids = _run_ids(np.asarray(point.any(axis=-1)))  # (F, N)
+    step = np.concatenate((steps_m(points_m), np.zeros((1, n, k))))
+    step[:-1] *= ((ids[1:] == ids[:-1]) & (ids[1:] > 0))[..., None]  # both frames in one run
+    per_point = _per_run(np.repeat(ids, k, axis=1), step.reshape(f, n * k))[:, 1:]
+    travel = per_point.reshape(n, k, -1).min(axis=1)  # (N, R): the stillest point
     count = ids.max(axis=0, initial=0)
-    real = np.arange(travel.shape[1])[None, :] < count[:, None]  # the runs each point had
-    return Contacts(contact, travel.max(axis=1, initial=0.0), count, travel[real])
+    real = np.arange(travel.shape[1])[None, :] < count[:, None]  # the runs each foot had
+    return Contacts(ids > 0, travel.max(axis=1, initial=0.0), count, travel[real])

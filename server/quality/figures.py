@@ -7,6 +7,9 @@ produced strike and a source capture are measured the same way:
 - lowest joint: the lowest joint origin over all frames, of the pelvis and the joints
   below it (End Sites are not joints; a floor-projected root above the pelvis is no
   body part), metres above the floor y = 0;
+- heel: the lowest heel (each foot's first point, the ankle) against its height on a flat
+  foot standing (``roles.standing_feet_m``): below it, the heel is in the floor (a foot
+  pitched toes-up round a ball held on the floor), which no joint origin shows;
 - skating: per foot, the worst horizontal travel during one contact (``contacts``), and
   the 99th percentile over all contacts;
 - speeds: central differences at the clip's frame rate, no low-pass (a one-frame pop
@@ -52,9 +55,10 @@ class Quality:
     lowest_joint_m: float
     lowest_joint: str
     lowest_frame: int
+    lowest_heel_m: float  # the lowest ankle's height minus its flat-standing height
     skating_m: tuple[float, ...]
     contacts: tuple[int, ...]
-    skating_p99_m: float  # over every contact of every foot point
+    skating_p99_m: float  # over every contact of every foot
     peak_joint_speed_m_s: float
     fastest_joint: str
     root_speed_m_s: float
@@ -119,9 +123,8 @@ def path_distance_legs(
 def _foot_skating(
     skeleton: Skeleton, roles: Roles, gpos_m: Array, dt_s: float
 ) -> contacts.Contacts:
-    pts = gpos_m[:, roles.feet.ravel(), :]
-    standing = rl.standing_feet_m(skeleton, roles, gpos_m).ravel()
-    return contacts.detect(pts, standing, dt_s)
+    standing = rl.standing_feet_m(skeleton, roles, gpos_m)
+    return contacts.detect(gpos_m[:, roles.feet, :], standing, dt_s)
 
 
 def measure(skeleton: Skeleton, grot: Array, gpos_m: Array, dt_s: float, roles: Roles) -> Quality:
@@ -133,8 +136,8 @@ def measure(skeleton: Skeleton, grot: Array, gpos_m: Array, dt_s: float, roles: 
     low_f, low_k = np.unravel_index(np.argmin(gpos_m[:, body, 1]), (gpos_m.shape[0], body.size))
     low_j = body[low_k]
     c = _foot_skating(skeleton, roles, gpos_m, dt_s)
-    per_foot = c.skating_m.reshape(roles.feet.shape).max(axis=1)
-    counts = c.count.reshape(roles.feet.shape).max(axis=1)
+    heels = roles.feet[:, 0]
+    heel_standing = rl.standing_feet_m(skeleton, roles, gpos_m)[:, 0]
     v = speeds_m_s(gpos_m[:, body], dt_s)
     flipped = hinges.flips(gpos_m, grot, roles.hinges).sum(axis=0)
     return Quality(
@@ -146,8 +149,9 @@ def measure(skeleton: Skeleton, grot: Array, gpos_m: Array, dt_s: float, roles: 
         lowest_joint_m=float(gpos_m[low_f, low_j, 1]),
         lowest_joint=names[int(low_j)],
         lowest_frame=int(low_f),
-        skating_m=tuple(float(x) for x in per_foot),
-        contacts=tuple(int(x) for x in counts),
+        lowest_heel_m=float((gpos_m[:, heels, 1] - heel_standing).min()),
+        skating_m=tuple(float(x) for x in c.skating_m),
+        contacts=tuple(int(x) for x in c.count),
         skating_p99_m=float(np.percentile(c.per_contact_m, 99)) if c.per_contact_m.size else 0.0,
         peak_joint_speed_m_s=float(v.max()),
         fastest_joint=names[int(body[np.argmax(v.max(axis=0))])],

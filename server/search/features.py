@@ -122,7 +122,7 @@ def humanoid_cloud_and_contacts(motion: Motion) -> tuple[F64, NDArray[np.bool_]]
     from sparring.server.adapt import offline
 
     clip = offline.clip_of(motion)
-    return draw(rp.encode(clip.gpos_m, clip.grot, clip.body)), clip.planted()
+    return draw(rp.encode_clip(clip.gpos_m, clip.grot, clip.body)), clip.planted()
 
 
 def role_joints(skeleton: Skeleton) -> dict[str, str]:

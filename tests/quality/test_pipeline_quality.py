@@ -43,6 +43,7 @@ JOINT_SPEED_MAX_M_S = 15.0
 ROOT_SPEED_MAX_M_S = 4.0
 BONE_CHANGE_MAX_M = 1e-6  # "exact", at the BVH text's precision
 HIT_MAX_M = 0.01
+SUPPORT_BALLS = ("LeftToeBase", "RightToeBase")
 
 
 def targets(order: str, height_m: float) -> list[np.ndarray]:
@@ -84,19 +85,28 @@ def _row(db: Database, load: Loader, ch: characters.Character, order: str, t: np
     res, out, _ = adapt_commands.strike(db, order, t, ch, load)
     m = bvh.parse(bvh_write.dumps(out.motion))  # measured from the BVH text alone
     gpos = kinematics.positions(m)
-    first, last = out.strike.window  # d(t)'s window: the support foot is held over it
-    lead = offline.LEAD_FRAMES
-    support = m.skeleton.index(("LeftToeBase", "RightToeBase")[out.support])
-    ball = gpos[lead + first : lead + last + 1, support]
     hit = gpos[out.contact_frame, m.skeleton.index(ch.strike_joint(order))]
     return Row(
         f"{ch.name} {order} {np.round(t, 2).tolist()}",
         res.clip,
         figures.measure_motion(m),
-        float(contacts.path_length_m(ball)),
+        support_skating_m(out, gpos, m.skeleton.index(SUPPORT_BALLS[out.support])),
         float(np.linalg.norm(hit - t)),
         bool(out.strike.reachable),
     )
+
+
+def support_skating_m(out: offline.Result, gpos_m: np.ndarray, ball: int) -> float:
+    """The support foot's worst horizontal path while held: over d(t)'s window, run by run
+    of the contacts the pipeline held it in (``Strike.planted``: a step the capture takes
+    on it in the window is a step, not a glide)."""
+    first, last = out.strike.window
+    held = out.strike.planted[first : last + 1, out.support].astype(np.int8)
+    path = gpos_m[offline.LEAD_FRAMES + first : offline.LEAD_FRAMES + last + 1, ball]
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], held, [0]))))
+    runs = [contacts.path_length_m(path[a:b]) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    assert runs, "the support foot is never held in the window"
+    return float(max(runs))
 
 
 _ROWS: dict[str, list[Row]] = {}
@@ -157,16 +167,15 @@ TARGETS = {
 #: meets every target since the blends hold the planted feet (adapt.footing); the root
 #: speed is met everywhere since the solver paces the trunk and pelvis turn over the strike.
 FAILING: dict[tuple[str, str], str] = {
-    ("accad", "support_skating"): "12.9 cm, giant kick-right Male2_G15_RoundhouseBodyRight, "
-    "30/72: the pipeline holds the support foot over d(t)'s window while the capture pivots "
-    "or steps on it",
-    ("accad", "contact_skating"): "9.1 cm, kid punch-left Male2_E16_BodyJabLeft, 69/72: the "
-    "capture's own foot travel after the solved window",
-    ("accad", "flips"): "5 elbow flips, giant punch-left Male2_E7_UppercutLeft, 14/72",
+    ("accad", "support_skating"): "9.6 cm, giant kick-right Male2_G15_RoundhouseBodyRight, "
+    "6/72: the ball slides in a 3-frame plant of the capture's shuffle before its step",
+    ("accad", "contact_skating"): "2.3 cm, giant kick-left Male2_G1_SidekickLeadingLeft, 6/72",
+    ("accad", "flips"): "5 elbow flips, giant punch-left Male2_E7_UppercutLeft, 21/72",
     ("bandai", "support_skating"): "2.1 cm, lanky punch-right punch_normal_002, 9/72: the "
     "support foot shuffles under the pinned plant during the punch",
-    ("bandai", "flips"): "4 elbows swinging > 90 degrees round their limb line in a frame, "
-    "kid punch-right punch_normal_002, 54/72",
+    ("bandai", "flips"): "4 elbow flips, kid punch-right punch_normal_002, 26/72: the "
+    "capture's arm turns its elbow over as it straightens (a corkscrew punch), which a "
+    "character whose arm stays bent shows as an elbow turning round",
 }
 
 

@@ -84,9 +84,27 @@ def test_each_contact_keeps_its_own_skating() -> None:
     pts = np.zeros((30, 2, 3))
     pts[10:15, 0, 1] = 0.1
     pts[15:, 0, 0] = np.linspace(0.0, 0.02, 15)
-    c = contacts.detect(pts, np.zeros(2), 1 / 30)
+    c = contacts.detect(pts[:, :, None], np.zeros((2, 1)), 1 / 30)  # each point a foot
     assert c.count.tolist() == [2, 1]
     np.testing.assert_allclose(np.sort(c.per_contact_m), [0.0, 0.0, 0.02], atol=1e-12)
+
+
+def test_a_foot_pivoting_on_its_ball_does_not_skate_and_one_sliding_does() -> None:
+    """A foot of two points (heel, ball) at 30 Hz, both low: turning 40 degrees about its
+    ball, the heel swings 9 cm slowly and the ball stays (0 cm); sliding 3 cm, both travel
+    (3 cm). Point by point, the pivot's heel would count 9 cm."""
+    f = 30
+    yaw = np.linspace(0.0, np.deg2rad(40.0), f)
+    heel = np.stack([-0.13 * np.sin(yaw), np.zeros(f), -0.13 * np.cos(yaw)], axis=-1)
+    pivot = np.stack([heel, np.zeros((f, 3))], axis=1)[:, None]  # (F, 1 foot, 2 points, 3)
+    slide = np.stack([[0.0, 0.0, -0.13], [0.0, 0.0, 0.0]])[None, None] + np.linspace(
+        0.0, 0.03, f)[:, None, None, None] * [1.0, 0.0, 0.0]  # fmt: skip
+    both = np.concatenate([pivot, slide], axis=1)
+    c = contacts.detect(both, np.zeros((2, 2)), 1 / 30)
+    np.testing.assert_allclose(c.skating_m, [0.0, 0.03], atol=1e-12)
+    assert c.count.tolist() == [1, 1] and c.in_contact.all()
+    per_point = contacts.detect(both.reshape(f, 4, 1, 3), np.zeros((4, 1)), 1 / 30)
+    assert per_point.skating_m[0] == pytest.approx(0.13 * np.deg2rad(40.0), rel=1e-3)
 
 
 def test_a_fast_glide_is_a_step_not_a_contact() -> None:
