@@ -198,6 +198,7 @@ class Footing:
                 (ball_m[side], foot_q[side]), weight[side] = foot.target(free, now_s), 1.0
             elif carried.any():
                 ball_m[side], weight[side] = free[0], 1.0
+        _above_floor(ix, ball_m, foot_q, weight)
         want = _hips_drop(ix, gpos, ball_m, foot_q, weight) if lower_hips else 0.0
         most = DROP_M_S * min(max(now_s - self._dropped_s, 0.0), 0.1)  # no jump of the hips
         drop = self._drop = min(max(want, self._drop - most), self._drop + most)
@@ -241,6 +242,19 @@ class Footing:
             return True
         f.offset = None
         return False
+
+
+def _above_floor(ix: pose_kernels.LegIndex, ball_m: Array, foot_q: Array, weight: Array) -> None:
+    """Raise any foot, held or free, whose ball is under the floor or whose heel is lower
+    than on a flat foot (pitched toes-up), in place: a blend's fading offset or a clip's
+    lifting foot otherwise dips a sole 2-3 cm into the floor (a kick's lift-off)."""
+    for side, (x, y, z, w) in enumerate(foot_q.tolist()):
+        a, b, c = ix.offsets_m[ix.legs[side, 3]].tolist()  # the ball from the ankle (foot frame)
+        down = 2.0 * (x * y + w * z) * a + (1.0 - 2.0 * (x * x + z * z)) * b
+        down += 2.0 * (y * z - w * x) * c  # the ball's height over the ankle, rotated
+        floor = BALL_FLOOR_M + max(down - b, 0.0)
+        if ball_m[side, 1] < floor - 1e-9:
+            ball_m[side, 1], weight[side] = floor, 1.0
 
 
 def _hips_drop(

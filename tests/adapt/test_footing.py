@@ -161,3 +161,27 @@ def test_a_foot_far_from_the_clips_catches_up_no_faster_than_a_swing() -> None:
     assert k_done * DT >= 0.6 / footing.RELEASE_M_S - DT
     peak_m_s = np.max(np.abs(np.diff(balls[:, 0]))) / DT
     assert peak_m_s <= 2.0 * footing.RELEASE_M_S  # the smoothstep's peak is 1.875 x the mean
+
+
+@pytest.mark.parametrize("pitch_rad", [0.0, -0.4])
+def test_a_free_foot_under_the_floor_is_raised_onto_it(pitch_rad: float) -> None:
+    """A foot neither held nor planted by the clip, 3 cm into the floor (a blend's offset
+    at a kick's lift-off), flat or pitched toes-up: it comes up until neither its ball nor
+    its heel (the ankle less its flat-foot height over the ball) is under the floor."""
+    root, lrot = _pose(0.0)
+    ankle, ball_j = SKEL.index("LeftFoot"), SKEL.index("LeftToeBase")
+    lrot[ankle] = quat.mul(lrot[ankle], quat.from_axis_angle(np.array([1.0, 0, 0]), pitch_rad))
+    flat_heel = footing.BALL_FLOOR_M - SKEL.offsets_m[ball_j, 1]
+
+    def under_m(pose: tuple[np.ndarray, np.ndarray]) -> float:
+        gpos = legs.forward(SKEL, *pose)[1]
+        return min(gpos[ball_j, 1] - footing.BALL_FLOOR_M, gpos[ankle, 1] - flat_heel)
+
+    root = root - [0.0, 0.03 + under_m((root, lrot)), 0.0]
+    assert under_m((root, lrot)) == pytest.approx(-0.03)
+    free = np.array([False, False])
+    out = footing.Footing().apply(SKEL, (root, lrot), free, 0.0, False)
+    assert under_m(out) == pytest.approx(0.0, abs=1e-6)
+    right = _balls((root, lrot))[1]  # raised where it was across the floor
+    got = _balls(footing.Footing().apply(SKEL, (root, lrot), free, 0.0, False))[1]
+    np.testing.assert_allclose(got[[0, 2]], right[[0, 2]], atol=1e-6)

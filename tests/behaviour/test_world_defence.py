@@ -202,6 +202,7 @@ def assert_a_body(q: figures.Quality) -> None:
     """The body checks every motion the fighter plays must pass."""
     assert q.worst_skating_m <= 0.01, q.skating_m
     assert q.lowest_joint_m >= -0.01, (q.lowest_joint, q.lowest_frame)
+    assert q.lowest_heel_m >= -0.01, q.lowest_heel_m  # no sole under the floor
     assert q.pelvis_ratio >= 0.7
     assert q.peak_joint_speed_m_s <= 15.0, (q.fastest_joint, q.peak_joint_speed_m_s)
     assert q.root_speed_m_s <= 4.0

@@ -79,6 +79,7 @@ def test_planted_feet_do_not_skate(name: str) -> None:
 def test_the_body_stays_a_body(name: str) -> None:
     q = figures.measure_motion(played(name))
     assert q.lowest_joint_m >= -0.01, (q.lowest_joint, q.lowest_frame)
+    assert q.lowest_heel_m >= -0.01, q.lowest_heel_m  # no sole under the floor
     assert q.pelvis_ratio >= 0.7
     assert q.peak_joint_speed_m_s <= 15.0, q.fastest_joint
     assert q.root_speed_m_s <= ROOT_SPEED_MAX_M_S, q.root_speed_m_s

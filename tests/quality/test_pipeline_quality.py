@@ -153,6 +153,8 @@ class Target:
 TARGETS = {
     "pelvis": Target("pelvis_ratio", PELVIS_RATIO_MIN, True),
     "floor": Target("lowest_joint_m", LOWEST_JOINT_MIN_M, True),
+    # No sole under the floor either: a heel below a flat foot's (``lowest_heel_m``).
+    "heel": Target("lowest_heel_m", LOWEST_JOINT_MIN_M, True),
     "support_skating": Target("support_skating_m", SUPPORT_SKATING_MAX_M, False),
     "contact_skating": Target("worst_skating_m", CONTACT_SKATING_MAX_M, False),
     "joint_speed": Target("peak_joint_speed_m_s", JOINT_SPEED_MAX_M_S, False),
