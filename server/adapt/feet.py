@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from sparring.server.adapt import body as bd
 from sparring.server.adapt import vec
+from sparring.server.adapt.body import Body
 from sparring.server.adapt.decode import FootTargets
 
 Array = NDArray[np.float64]
@@ -25,6 +26,9 @@ BALL_HEIGHT_M = 0.09  # a still foot up on its ball (a front kick's support) is 
 BALL_SPEED_M_S = 0.25
 FOOT_FLOOR_M = 0.06  # one foot's floor at most this far above the other's (see detect)
 STEP_M = 0.04  # a support foot's lift that moves it further than this is a step (hop, skip)
+#: A foot whose ball sits this much less far under its ankle than on a flat foot is pitched
+#: toes-up: it stands on its heel (``decode`` raises it so) and turns about it.
+TOES_UP_M = 0.005
 
 
 def detect(
@@ -122,18 +126,49 @@ def plan(
     planted: NDArray[np.bool_],
     start_m: Array | None = None,
     ramp: int = RAMP_FRAMES,
+    heel_m: Array | None = None,
+    on_heel: NDArray[np.bool_] | None = None,
 ) -> FootTargets:
     """Foot targets for a clip: ``free_toe_base_m`` ``(..., F, 2, 3)`` is the scaled,
     uncorrected ball of each foot on the character(s); ``start_m`` ``(..., 2, 3)``, if
     given, is where the current motion has the feet: a contact under way at frame 0
-    stays there (so the strike starts from the planted feet it was blended from)."""
+    stays there (so the strike starts from the planted feet it was blended from).
+    ``heel_m`` ``(..., F, 2, 3)`` (the free ankles) and ``on_heel`` (``heel_pivots``), if
+    given: a planted foot standing on its heel turns about the heel, not the ball."""
     w, anchor = weights_and_anchors(planted, ramp)
     side = np.arange(2)[None, :]
     pos = free_toe_base_m[..., anchor, side, :]
     if start_m is not None:
         first = planted[0][None, :] & (anchor == 0)
         pos = np.where(first[..., None], np.asarray(start_m)[..., None, :, :], pos)
+    if heel_m is not None and on_heel is not None:
+        pos = pos + _turned_on_heels(free_toe_base_m, heel_m, on_heel, planted, anchor)
     return FootTargets(pos, np.broadcast_to(w, pos.shape[:-1]))
+
+
+def heel_pivots(gpos_m: Array, body: Body) -> NDArray[np.bool_]:
+    """``(..., F, 2)`` whether each foot of free poses ``(..., F, J, 3)`` on ``body`` is
+    pitched toes-up (``TOES_UP_M``), so that a planted one turns on its heel."""
+    drop = gpos_m[..., bd.FEET, 1] - gpos_m[..., bd.TOE_BASES, 1]
+    flat = -bd.rest_dirs()[bd.TOE_BASES, 1] * body.bone_m[..., bd.TOE_BASES]
+    return np.asarray(drop < flat[..., None, :] - TOES_UP_M)
+
+
+def _turned_on_heels(
+    ball_m: Array, heel_m: Array, on_heel: NDArray[np.bool_], planted: NDArray[np.bool_],
+    anchor: NDArray[np.int64],
+) -> Array:
+    """``(..., F, 2, 3)`` how far, horizontally, each planted ball moves from its anchor as
+    the foot turns on its heel (the free foot's heel-to-ball change, on frames it stands on
+    its heel; nothing while it stands on its ball), held from the contact's last frame on."""
+    rel = (ball_m - heel_m) * np.array([1.0, 0.0, 1.0])
+    turn = np.zeros(np.broadcast_shapes(rel.shape, (*on_heel.shape, 3)))
+    turn[..., 1:, :, :] = np.where(on_heel[..., 1:, :, None], np.diff(rel, axis=-3), 0.0)
+    total = np.cumsum(turn, axis=-3)
+    idx = np.arange(planted.shape[0])[:, None]
+    end = np.maximum(np.minimum(idx, _last_planted(planted)), anchor)
+    side = np.arange(2)[None, :]
+    return np.asarray(total[..., end, side, :] - total[..., anchor, side, :])
 
 
 def toe_bases(gpos_m: Array) -> Array:

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from sparring.server.adapt import body as bd
 from sparring.server.adapt import decode as dc
 from sparring.server.adapt import feet as ft
 from sparring.server.adapt import solve as sv
@@ -86,8 +87,16 @@ def plan_feet(
     rep: Rep, body: Body, planted: NDArray[np.bool_], start_feet_m: Array | None = None
 ) -> dc.FootTargets:
     """Foot targets of a clip on ``body`` (see ``feet.plan``)."""
-    free = dc.decode(rep, body)
-    return ft.plan(ft.toe_bases(free.gpos_m), planted, start_feet_m)
+    free = dc.decode(rep, body).gpos_m
+    return plan_on(free, body, planted, start_feet_m)
+
+
+def plan_on(
+    free_m: Array, body: Body, planted: NDArray[np.bool_], start_feet_m: Array | None = None
+) -> dc.FootTargets:
+    """``feet.plan`` from free decoded joints ``(..., F, J, 3)``: balls, heels and pivots."""
+    heels, on_heel = free_m[..., bd.FEET, :], ft.heel_pivots(free_m, body)
+    return ft.plan(ft.toe_bases(free_m), planted, start_feet_m, heel_m=heels, on_heel=on_heel)
 
 
 def support_side(
@@ -140,10 +149,10 @@ def adapt(
     body = body.per_character(1) if body.shape else body
     first, last = window(order, planted, contact)
     support = support_side(order, planted, first, last) if support is None else support
-    free = ft.toe_bases(dc.decode(rep, body).gpos_m)
+    free_m = dc.decode(rep, body).gpos_m
     # The support foot holds for the whole strike, unless the capture steps on it.
-    planted = ft.hold_support(planted, free, support, first, last)
-    posed = dc.decode(rep, body, ft.plan(free, planted, start_feet_m))
+    planted = ft.hold_support(planted, ft.toe_bases(free_m), support, first, last)
+    posed = dc.decode(rep, body, plan_on(free_m, body, planted, start_feet_m))
     c = sv.chain(order)
     w = sv.displacement_weights(rep.shape[0], first, contact, last)
     eff = posed.gpos_m[..., c.effector, :]

@@ -12,9 +12,10 @@ foot is measured over the runs the pipeline holds it in separately (``path_lengt
 and pops show in the speeds.
 
 A foot is in contact while any of its points is (``detect``). Skating of a
-contact: the horizontal path length over the run of the foot's stillest point, so a
-foot turning on its ball or heel (a pivot) does not count as sliding, and a foot whose
-points all travel does. A foot's skating: the largest over its contacts.
+contact: the foot's horizontal path over the run, each frame's step that of its
+stillest point in contact, so a foot turning on its ball or heel (a pivot) or landing
+heel first does not count as sliding, and a foot whose points in contact all travel
+does. A foot's skating: the largest over its contacts.
 """
 
 from __future__ import annotations
@@ -87,20 +88,24 @@ def detect(
     speed_m_s: float = CONTACT_SPEED_M_S,
 ) -> Contacts:
     """Contacts of ``N`` feet, from ``(F, N, K, 3)`` points of each (heel, ball) whose
-    standing heights are ``(N, K)``: a foot is in contact while any of its points is,
-    and a contact skates by the least horizontal travel of its points over the run.
+    standing heights are ``(N, K)``: a foot is in contact while any of its points is.
+    From one frame to the next within a contact, the foot moves as its stillest point in
+    contact at both frames (any point if none is), and a contact skates by the sum.
 
     A foot pivoting on its ball (or rocking on its heel) turns about a still point and
     does not slide: the heel of a boxer's rear foot swinging out in a hook travels 5-10 cm
-    low and slow, under the ball that holds the floor."""
-    f, n, k = points_m.shape[:3]
+    low and slow, under the ball that holds the floor. Nor does a foot landing heel first
+    slide while its ball comes down; a foot whose points in contact all move does."""
+    f, n = points_m.shape[:2]
     low = points_m[..., 1] < np.asarray(standing_m) + height_m
     point = low & (horizontal_speed(points_m, dt_s) < speed_m_s)  # (F, N, K)
     ids = _run_ids(np.asarray(point.any(axis=-1)))  # (F, N)
-    step = np.concatenate((steps_m(points_m), np.zeros((1, n, k))))
-    step[:-1] *= ((ids[1:] == ids[:-1]) & (ids[1:] > 0))[..., None]  # both frames in one run
-    per_point = _per_run(np.repeat(ids, k, axis=1), step.reshape(f, n * k))[:, 1:]
-    travel = per_point.reshape(n, k, -1).min(axis=1)  # (N, R): the stillest point
+    steps = steps_m(points_m)  # (F - 1, N, K)
+    held = np.where(point[1:] & point[:-1], steps, np.inf).min(axis=-1)
+    step = np.zeros((f, n))
+    step[:-1] = np.where(np.isfinite(held), held, steps.min(axis=-1))
+    step[:-1] *= (ids[1:] == ids[:-1]) & (ids[1:] > 0)  # both frames in one run
+    travel = _per_run(ids, step)[:, 1:]  # (N, R)
     count = ids.max(axis=0, initial=0)
     real = np.arange(travel.shape[1])[None, :] < count[:, None]  # the runs each foot had
     return Contacts(ids > 0, travel.max(axis=1, initial=0.0), count, travel[real])

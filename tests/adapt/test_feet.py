@@ -72,3 +72,36 @@ def test_a_lift_outside_the_window_is_not_held() -> None:
     planted[1:3, 1] = False
     got = feet.hold_support(planted, np.zeros((12, 2, 3)), 1, 4, 11)
     assert not got[1:3, 1].any()
+
+
+def test_a_planted_foot_turning_on_its_heel_keeps_the_heel_and_moves_the_ball() -> None:
+    """Toes up, a foot turning 40 degrees about its heel (the free ball swinging round a
+    still heel, ACCAD's rear foot rocking in a hook): the planned ball follows the swing
+    so the heel stays; the same motion on the ball (``on_heel`` false) holds the ball."""
+    n, r = 12, 0.13
+    yaw = np.linspace(0.0, np.deg2rad(40.0), n)
+    heel = np.zeros((n, 2, 3))
+    heel[:, 1, 0] = -0.3
+    ball = heel + np.stack([r * np.sin(yaw), np.full(n, 0.04), r * np.cos(yaw)], -1)[:, None]
+    planted = np.ones((n, 2), bool)
+    on_heel = np.zeros((n, 2), bool)
+    on_heel[:, 0] = True
+    got = feet.plan(ball, planted, heel_m=heel, on_heel=on_heel).pos_m
+    np.testing.assert_allclose(got[:, 0, [0, 2]], ball[:, 0, [0, 2]], atol=1e-12)  # heel still
+    np.testing.assert_allclose(got[:, 1], np.broadcast_to(ball[0, 1], (n, 3)), atol=1e-12)
+    planted[8:, 0] = False  # lifted after frame 7: easing off where the turn left it
+    got = feet.plan(ball, planted, heel_m=heel, on_heel=on_heel).pos_m
+    np.testing.assert_allclose(got[8:10, 0, [0, 2]], np.broadcast_to(ball[7, 0, [0, 2]], (2, 2)),
+                               atol=1e-12)  # fmt: skip
+
+
+def test_a_foot_pitched_toes_up_is_on_its_heel() -> None:
+    from sparring.server.adapt import body as bd
+    from sparring.server.motion import characters
+
+    body = bd.body_of(characters.library()["master"].skeleton)
+    flat = -bd.rest_dirs()[bd.TOE_BASES, 1] * body.bone_m[bd.TOE_BASES]
+    g = np.zeros((3, bd.J, 3))
+    g[:, bd.FEET, 1] = 0.08
+    g[:, bd.TOE_BASES, 1] = 0.08 - flat * np.array([[1.0], [0.5], [1.2]])  # flat, up, down
+    assert feet.heel_pivots(g, body).tolist() == [[False, False], [True, True], [False, False]]

@@ -43,7 +43,7 @@ JOINT_SPEED_MAX_M_S = 15.0
 ROOT_SPEED_MAX_M_S = 4.0
 BONE_CHANGE_MAX_M = 1e-6  # "exact", at the BVH text's precision
 HIT_MAX_M = 0.01
-SUPPORT_BALLS = ("LeftToeBase", "RightToeBase")
+SUPPORT = (("LeftFoot", "LeftToeBase"), ("RightFoot", "RightToeBase"))  # heel, ball
 
 
 def targets(order: str, height_m: float) -> list[np.ndarray]:
@@ -90,21 +90,24 @@ def _row(db: Database, load: Loader, ch: characters.Character, order: str, t: np
         f"{ch.name} {order} {np.round(t, 2).tolist()}",
         res.clip,
         figures.measure_motion(m),
-        support_skating_m(out, gpos, m.skeleton.index(SUPPORT_BALLS[out.support])),
+        support_skating_m(out, gpos, tuple(m.skeleton.index(j) for j in SUPPORT[out.support])),
         float(np.linalg.norm(hit - t)),
         bool(out.strike.reachable),
     )
 
 
-def support_skating_m(out: offline.Result, gpos_m: np.ndarray, ball: int) -> float:
-    """The support foot's worst horizontal path while held: over d(t)'s window, run by run
-    of the contacts the pipeline held it in (``Strike.planted``: a step the capture takes
-    on it in the window is a step, not a glide)."""
+def support_skating_m(out: offline.Result, gpos_m: np.ndarray, foot: tuple[int, int]) -> float:
+    """The support foot's worst horizontal travel while held: over d(t)'s window, run by
+    run of the contacts the pipeline held it in (``Strike.planted``: a step the capture
+    takes on it in the window is a step, not a glide), each frame's step that of its
+    stiller point, heel or ball (``foot``), as ``quality.contacts`` measures skating: a
+    foot turning on its ball or its heel does not slide."""
     first, last = out.strike.window
     held = out.strike.planted[first : last + 1, out.support].astype(np.int8)
-    path = gpos_m[offline.LEAD_FRAMES + first : offline.LEAD_FRAMES + last + 1, ball]
+    path = gpos_m[offline.LEAD_FRAMES + first : offline.LEAD_FRAMES + last + 1, list(foot)]
+    step = contacts.steps_m(path).min(axis=-1)
     edges = np.flatnonzero(np.diff(np.concatenate(([0], held, [0]))))
-    runs = [contacts.path_length_m(path[a:b]) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    runs = [step[a : b - 1].sum() for a, b in zip(edges[::2], edges[1::2], strict=True)]
     assert runs, "the support foot is never held in the window"
     return float(max(runs))
 
@@ -169,9 +172,10 @@ TARGETS = {
 #: meets every target since the blends hold the planted feet (adapt.footing); the root
 #: speed is met everywhere since the solver paces the trunk and pelvis turn over the strike.
 FAILING: dict[tuple[str, str], str] = {
-    ("accad", "support_skating"): "9.6 cm, giant kick-right Male2_G15_RoundhouseBodyRight, "
+    ("accad", "support_skating"): "9.3 cm, giant kick-right Male2_G15_RoundhouseBodyRight, "
     "6/72: the ball slides in a 3-frame plant of the capture's shuffle before its step",
-    ("accad", "contact_skating"): "2.3 cm, giant kick-left Male2_G1_SidekickLeadingLeft, 6/72",
+    ("accad", "contact_skating"): "2.3 cm, giant kick-left Male2_G1_SidekickLeadingLeft, 7/72: "
+    "the slow end of the capture's skip on the support foot, before the plant",
     ("accad", "flips"): "5 elbow flips, giant punch-left Male2_E7_UppercutLeft, 21/72",
     ("bandai", "support_skating"): "2.1 cm, lanky punch-right punch_normal_002, 9/72: the "
     "support foot shuffles under the pinned plant during the punch",

@@ -107,6 +107,28 @@ def test_a_foot_pivoting_on_its_ball_does_not_skate_and_one_sliding_does() -> No
     assert per_point.skating_m[0] == pytest.approx(0.13 * np.deg2rad(40.0), rel=1e-3)
 
 
+def test_a_foot_landing_heel_first_does_not_skate_but_a_slide_on_its_ball_does() -> None:
+    """One foot (heel, ball) at 30 Hz. Landing: the heel stands from the first frame while
+    the ball, still in the air, comes down and 1.5 cm forward; then the foot turns on its
+    ball, the heel swinging 2 cm: 0 cm (over the whole run, the stiller point, the ball,
+    went 1.5 cm). Sliding: the ball stands and slides 3 cm while the heel touches for one
+    frame only: 3 cm."""
+    f = 20
+    land = np.zeros((f, 1, 2, 3))
+    land[:, 0, 1] = [0.0, 0.0, 0.13]
+    land[:5, 0, 1, 1] = np.linspace(0.06, 0.0, 5)  # the ball comes down over 5 frames...
+    land[:5, 0, 1, 2] += np.linspace(-0.015, 0.0, 5)  # ... moving 1.5 cm forward, slowly
+    land[5:, 0, 0, 0] = np.linspace(0.0, 0.02, f - 5)  # then the heel swings round it
+    c = contacts.detect(land, np.zeros((1, 2)), 1 / 30)
+    assert c.count.tolist() == [1] and c.skating_m[0] == pytest.approx(0.0, abs=1e-12)
+    slide = np.zeros((f, 1, 2, 3))
+    slide[:, 0, 1] = [0.0, 0.0, 0.13]
+    slide[:, 0, :, 0] += np.linspace(0.0, 0.03, f)[:, None]  # both points slide 3 cm ...
+    slide[1:, 0, 0, 1] = 0.1  # ... the heel up after the first frame
+    c = contacts.detect(slide, np.zeros((1, 2)), 1 / 30)
+    assert c.skating_m[0] == pytest.approx(0.03, abs=1e-9)
+
+
 def test_a_fast_glide_is_a_step_not_a_contact() -> None:
     root = standing_root(11)
     root[:, 0] = np.linspace(0.0, 0.2, 11)  # 2 cm a frame: 0.6 m/s
