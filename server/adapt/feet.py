@@ -54,15 +54,25 @@ def detect(
     speed = np.concatenate((v[:1], np.maximum(v[1:], v[:-1]), v[-1:]), axis=0)
     flat = (above < height_m) & (speed < speed_m_s)
     ball = (above < BALL_HEIGHT_M) & (speed < BALL_SPEED_M_S)  # heel up, on the ball
-    return fill_gaps(np.asarray(flat | ball))
+    return fill_gaps(np.asarray(flat | ball), toe_base_m=np.asarray(toe_base_m))
 
 
-def fill_gaps(planted: NDArray[np.bool_], max_gap: int = GAP_FRAMES) -> NDArray[np.bool_]:
-    """Contacts with lifts of at most ``max_gap`` frames closed (mocap jitter, not steps)."""
+def fill_gaps(
+    planted: NDArray[np.bool_], max_gap: int = GAP_FRAMES, toe_base_m: Array | None = None
+) -> NDArray[np.bool_]:
+    """Contacts with lifts of at most ``max_gap`` frames closed (mocap jitter, not steps);
+    given the balls of the feet ``(F, 2, 3)``, only lifts that come down within ``STEP_M``
+    of where they left: ACCAD's roundhouse steps its support foot 12 cm in two frames, and
+    holding it through them let it slide there along the floor afterwards."""
     _, nxt = _runs(planted)
     last = _last_planted(planted)
-    idx = np.arange(planted.shape[0])[:, None]
-    inside = (last >= 0) & (nxt < planted.shape[0]) & (nxt - last - 1 <= max_gap)
+    n = planted.shape[0]
+    idx = np.arange(n)[:, None]
+    inside = (last >= 0) & (nxt < n) & (nxt - last - 1 <= max_gap)
+    if toe_base_m is not None and toe_base_m.ndim == 3:
+        xz, side = toe_base_m[..., [0, 2]], np.arange(2)[None, :]
+        moved = xz[np.minimum(nxt, n - 1), side] - xz[np.maximum(last, 0), side]
+        inside &= np.linalg.norm(moved, axis=-1) <= STEP_M
     return planted | (inside & (idx > last) & (idx < nxt))
 
 
@@ -151,7 +161,7 @@ def heel_pivots(gpos_m: Array, body: Body) -> NDArray[np.bool_]:
     pitched toes-up (``TOES_UP_M``), so that a planted one turns on its heel."""
     drop = gpos_m[..., bd.FEET, 1] - gpos_m[..., bd.TOE_BASES, 1]
     flat = -bd.rest_dirs()[bd.TOE_BASES, 1] * body.bone_m[..., bd.TOE_BASES]
-    return np.asarray(drop < flat[..., None, :] - TOES_UP_M)
+    return np.asarray(drop < flat - TOES_UP_M)  # body broadcasts as in decode: (C, 1) or ()
 
 
 def _turned_on_heels(

@@ -59,13 +59,15 @@ def _check_body(s: pipeline.Strike, order: str, planted: np.ndarray) -> None:
     assert g[..., bd.FEET[0]:, 1].min() > -0.005 and g[..., bd.TOE_TIPS, 1].min() > -0.005
     first, last = s.window
     sup = pipeline.support_side(order, planted, first, last)
-    # Still while the capture has it planted; where the performer steps on it, it steps.
+    # Still while the capture has it planted (turning on its ball or, toes up, on its heel:
+    # each frame's step is its stiller point's); where the performer steps on it, it steps.
     held = planted[first : last + 1, sup]
-    tb = g[:, first : last + 1, bd.TOE_BASES[sup]]
+    foot = g[:, first : last + 1][:, :, [bd.FEET[sup], bd.TOE_BASES[sup]]][..., [0, 2]]
+    step = np.linalg.norm(np.diff(foot, axis=1), axis=-1).min(axis=-1)  # (C, F - 1)
     edges = np.flatnonzero(np.diff(np.concatenate(([0], held.astype(np.int8), [0]))))
     assert edges.size, "the support foot is never planted in the window"
     for a, b in zip(edges[::2], edges[1::2], strict=True):
-        drift = np.linalg.norm((tb[:, a:b] - tb[:, a : a + 1])[..., [0, 2]], axis=-1)
+        drift = step[:, a : b - 1].sum(axis=1)
         assert drift.max() < 0.01, f"support foot drifted {drift.max():.4f} m in frames {a}-{b}"
 
 

@@ -105,3 +105,13 @@ def test_a_foot_pitched_toes_up_is_on_its_heel() -> None:
     g[:, bd.FEET, 1] = 0.08
     g[:, bd.TOE_BASES, 1] = 0.08 - flat * np.array([[1.0], [0.5], [1.2]])  # flat, up, down
     assert feet.heel_pivots(g, body).tolist() == [[False, False], [True, True], [False, False]]
+
+
+def test_a_short_lift_that_lands_elsewhere_is_a_step_not_jitter() -> None:
+    """Two frames up: back where it left (jitter, closed), or 12 cm on (a quick step, kept
+    open: ACCAD's Male2_G15_RoundhouseBodyRight steps its support foot so)."""
+    y = [0.003] * 4 + [0.2, 0.2] + [0.003] * 4
+    back = feet.detect(_balls(y, [0.003] * 10), DT_S)
+    on = feet.detect(_balls(y, [0.003] * 10, [0.0] * 5 + [0.12] * 5), DT_S)
+    assert back[:, 0].all()
+    assert on[:, 0].tolist() == [True] * 4 + [False] * 2 + [True] * 4

@@ -172,12 +172,10 @@ TARGETS = {
 #: meets every target since the blends hold the planted feet (adapt.footing); the root
 #: speed is met everywhere since the solver paces the trunk and pelvis turn over the strike.
 FAILING: dict[tuple[str, str], str] = {
-    ("accad", "support_skating"): "9.3 cm, giant kick-right Male2_G15_RoundhouseBodyRight, "
-    "6/72: the ball slides in a 3-frame plant of the capture's shuffle before its step",
     ("accad", "contact_skating"): "2.3 cm, giant kick-left Male2_G1_SidekickLeadingLeft, 7/72: "
     "the slow end of the capture's skip on the support foot, before the plant",
     ("accad", "flips"): "5 elbow flips, giant punch-left Male2_E7_UppercutLeft, 21/72",
-    ("bandai", "support_skating"): "2.1 cm, lanky punch-right punch_normal_002, 9/72: the "
+    ("bandai", "support_skating"): "1.8 cm, lanky punch-left punch_normal_001, 3/72: the "
     "support foot shuffles under the pinned plant during the punch",
     ("bandai", "flips"): "4 elbow flips, kid punch-right punch_normal_002, 26/72: the "
     "capture's arm turns its elbow over as it straightens (a corkscrew punch), which a "
