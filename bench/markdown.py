@@ -341,6 +341,24 @@ def following(fo: R | None) -> str:
     )
 
 
+def quality(q: R | None) -> str:
+    if q is None:
+        return "Not measured in this run (`bench.quality`).\n"
+    res = q["result"]
+    films = "\n\n".join(f"![worst on {db}](quality_{db}.png)" for db in res)
+    return (
+        "Every character x every order x three comfortable targets (head-high, chest-high, "
+        "a body strike), as `sparring strike` produces them from the built-in library and "
+        "from databases built from ../shared/mocap/accad-male2 and bandai-namco-1 "
+        "(mirrored), read back from their BVH text; per character the worst strike of the "
+        "grid; beside them the naive retarget (the library's chosen clip, its joint angles "
+        "copied) and the source clips themselves. The same targets are asserted by "
+        "tests/quality/test_pipeline_quality.py (raw in quality.json):"
+        f"\n\n```\n{q['table']}\n```\n\nThe worst strike of each database, around its "
+        f"fastest frame (side, front):\n\n{films}\n"
+    )
+
+
 NOTES = """- The paper's search ran in a separate process and handed the motion over as a BVH file
   on disk (most of its 40 ms); here the search runs in the planning thread and the hand-off
   is in memory, so "order -> search starts" is a thread hand-off and "motion hand-off" is
@@ -377,6 +395,7 @@ def report(r: dict[str, R], pngs: dict[str, str]) -> str:
         soak_300(r.get("soak_300")),
         "## 9. The user strikes back\n", spar(r.get("spar")),
         "## 10. Following the user\n", following(r.get("following")),
-        "## 11. Notes\n", NOTES,
+        "## 11. Motion quality of every strike\n", quality(r.get("quality")),
+        "## 12. Notes\n", NOTES,
     ]  # fmt: skip
     return "\n".join(parts)

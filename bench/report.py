@@ -33,6 +33,7 @@ from sparring.bench import (
 )
 from sparring.bench import adapt as bench_adapt
 from sparring.bench import latency as bench_latency
+from sparring.bench import quality as bench_quality
 from sparring.bench import search as bench_search
 from sparring.bench import soak as bench_soak
 from sparring.bench import spar as bench_spar
@@ -68,6 +69,7 @@ class Settings:
     soak_300: bench_soak.Load = field(default_factory=lambda: bench_soak.Load(viewers=300))
     spar: bench_spar.Settings = field(default_factory=bench_spar.Settings)
     following: following.Settings = field(default_factory=following.Settings)
+    quality_characters: tuple[str, ...] | None = None  # None: every character
 
     @staticmethod
     def tiny() -> Settings:
@@ -85,6 +87,7 @@ class Settings:
                                      idle_s=0.5, warmup_s=0.5),
             spar=bench_spar.Settings(seconds=6.0, levels=(5,)),
             following=following.Settings(seconds=5.0, characters=("kid",)),
+            quality_characters=("kid",),
         )  # fmt: skip
 
 
@@ -119,6 +122,7 @@ def sections(s: Settings, out: Path) -> dict[str, Callable[[], dict[str, Any]]]:
         "soak_300": lambda: _soak(s.soak_300),
         "spar": lambda: _spar(s.spar),
         "following": lambda: _following(s.following, out),
+        "quality": lambda: _quality(s.quality_characters, out),
     }
 
 
@@ -138,6 +142,12 @@ def _following(settings: following.Settings, out: Path) -> dict[str, Any]:
     """``sparring bench follow`` (its table as it prints it; its plots drawn meanwhile)."""
     r = following.run(settings, following.DEFAULT_MOCAP, out)
     return {"result": r, "table": following.table(r)}
+
+
+def _quality(names: tuple[str, ...] | None, out: Path) -> dict[str, Any]:
+    """Issue 11's grid as a body (its table as ``quality.table`` prints it)."""
+    r = bench_quality.run(following.DEFAULT_MOCAP, out, names)
+    return {"result": r, "table": bench_quality.table(r)}
 
 
 def _git(*args: str) -> str:

@@ -15,7 +15,8 @@ from sparring.server.search.clips import ORDERS
 SECTIONS = (
     "## 1. The paper's table", "## 2. Search", "## 3. Accuracy", "## 4. What the design",
     "## 5. The server", "## 6. Fighters per tick", "## 7. Filmstrips", "## 8. Soak",
-    "## 9. The user strikes back", "## 10. Following the user", "## 11. Notes",
+    "## 9. The user strikes back", "## 10. Following the user",
+    "## 11. Motion quality of every strike", "## 12. Notes",
 )  # fmt: skip
 PAPER_ROWS = ("| order -> search starts | 3 ms |", "| 0.28 s |", "| 40 ms |", "| 88 us |",
               "| 515 us |", "| 1240 us |", "| 25-30 Hz |")  # fmt: skip
@@ -45,7 +46,8 @@ def test_every_image_the_report_links_exists_and_is_a_png(out: Path) -> None:
     expected = {"search_scaling.png", "adapt_vs_paper.png", "accuracy_variants.png",
                 "latency_cdf.png", "tick_jitter.png", "fighters_per_tick.png",
                 "accuracy_kid.png", "accuracy_giant.png", "following_paths.png",
-                "following_turn.png",
+                "following_turn.png", "quality_library.png", "quality_accad.png",
+                "quality_bandai.png",
                 *(f"filmstrip_{o}.png" for o in ORDERS)}  # fmt: skip
     assert expected <= set(linked)
     for name in linked:
@@ -56,7 +58,7 @@ def test_every_image_the_report_links_exists_and_is_a_png(out: Path) -> None:
 def test_raw_json_holds_the_figures_the_report_shows(out: Path) -> None:
     for name in ("search", "adapt", "latency", "serverlat", "fighters", "order_path",
                  "accuracy", "filmstrip", "soak", "soak_100", "soak_300", "spar", "following",
-                 "meta"):  # fmt: skip
+                 "quality", "meta"):  # fmt: skip
         json.loads((out / f"{name}.json").read_text(encoding="utf-8"))
     acc = json.loads((out / "accuracy.json").read_text(encoding="utf-8"))
     assert set(acc["summary"]) == {"adapted", "no_eq1", "naive"}
@@ -64,6 +66,14 @@ def test_raw_json_holds_the_figures_the_report_shows(out: Path) -> None:
     assert acc["summary"]["adapted"]["error_p50_m"] < acc["summary"]["naive"]["error_p50_m"]
     spar = json.loads((out / "spar.json").read_text(encoding="utf-8"))
     assert spar["result"]["levels"]["5"]["punches"] >= 1 and "difficulty 5:" in spar["table"]
+    quality = json.loads((out / "quality.json").read_text(encoding="utf-8"))["result"]
+    library = quality["library"]
+    assert library["strikes"] == 12 and not any(library["missing"].values())  # kid x 4 x 3
+    # the floor: the naive retarget (the actor's root path) floats the kid 15 cm up (sinks
+    # the giant) where the adaptation stands on it
+    stands = library["characters"]["kid"]["lowest_joint_m"]
+    assert abs(library["naive"]["lowest_joint_m"] - stands) > 0.05 and abs(stands) < 0.03
+    assert quality["accad"]["source"]["worst_skating_m"] > 0.05  # the capture's own shuffles
     meta = json.loads((out / "meta.json").read_text(encoding="utf-8"))
     assert set(meta["durations_s"]) == set(report.sections(report.Settings(), out))
 

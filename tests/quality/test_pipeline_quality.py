@@ -20,11 +20,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sparring.bench.quality import SUPPORT, support_skating_m, targets
 from sparring.server import cli
 from sparring.server.adapt import commands as adapt_commands
 from sparring.server.adapt import offline
 from sparring.server.motion import bvh, bvh_write, characters, kinematics
-from sparring.server.quality import contacts, figures
+from sparring.server.quality import figures
 from sparring.server.search.database import Database
 from tests.conftest import MOCAP
 
@@ -43,18 +44,6 @@ JOINT_SPEED_MAX_M_S = 15.0
 ROOT_SPEED_MAX_M_S = 4.0
 BONE_CHANGE_MAX_M = 1e-6  # "exact", at the BVH text's precision
 HIT_MAX_M = 0.01
-SUPPORT = (("LeftFoot", "LeftToeBase"), ("RightFoot", "RightToeBase"))  # heel, ball
-
-
-def targets(order: str, height_m: float) -> list[np.ndarray]:
-    """Comfortable targets for a fighter ``height_m`` tall at the origin facing +Z:
-    a head-high, a chest-high and a body strike, on the striking side or centred."""
-    s, side = height_m / 1.75, (1.0 if order.endswith("left") else -1.0)
-    if order.startswith("punch"):
-        rows = [(0.12 * side, 1.35, 0.5), (0.0, 1.2, 0.55), (0.08 * side, 1.05, 0.5)]
-    else:
-        rows = [(0.15 * side, 1.0, 0.65), (0.1 * side, 0.7, 0.7), (0.1 * side, 0.55, 0.7)]
-    return [np.array(r) * s for r in rows]
 
 
 @dataclass(frozen=True)
@@ -94,22 +83,6 @@ def _row(db: Database, load: Loader, ch: characters.Character, order: str, t: np
         float(np.linalg.norm(hit - t)),
         bool(out.strike.reachable),
     )
-
-
-def support_skating_m(out: offline.Result, gpos_m: np.ndarray, foot: tuple[int, int]) -> float:
-    """The support foot's worst horizontal travel while held: over d(t)'s window, run by
-    run of the contacts the pipeline held it in (``Strike.planted``: a step the capture
-    takes on it in the window is a step, not a glide), each frame's step that of its
-    stiller point, heel or ball (``foot``), as ``quality.contacts`` measures skating: a
-    foot turning on its ball or its heel does not slide."""
-    first, last = out.strike.window
-    held = out.strike.planted[first : last + 1, out.support].astype(np.int8)
-    path = gpos_m[offline.LEAD_FRAMES + first : offline.LEAD_FRAMES + last + 1, list(foot)]
-    step = contacts.steps_m(path).min(axis=-1)
-    edges = np.flatnonzero(np.diff(np.concatenate(([0], held, [0]))))
-    runs = [step[a : b - 1].sum() for a, b in zip(edges[::2], edges[1::2], strict=True)]
-    assert runs, "the support foot is never held in the window"
-    return float(max(runs))
 
 
 _ROWS: dict[str, list[Row]] = {}

@@ -1,0 +1,240 @@
+"""`make bench`'s motion-quality section (issue 11): every strike of the grid, as a body.
+
+Every character x every order x a grid of comfortable targets (``targets``: head-high,
+chest-high and a body strike), on the built-in library and on databases built from
+../shared/mocap/accad-male2 and ../shared/mocap/bandai-namco-1 (``--mirror``), as
+`sparring strike` produces them, each written as BVH text and measured from that text
+alone (``server.quality``). Beside them: the source clips themselves (every clip of the
+kinds the database strikes with), and, for the built-in library, the naive retarget (the
+chosen clip's joint angles and root path copied onto the character, aligned as searched).
+The worst case of each database (most targets missed, then fastest joint) gets a filmstrip.
+``tests/quality/test_pipeline_quality`` asserts the same targets on the same grid.
+"""
+
+from __future__ import annotations
+
+import itertools
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from numpy.typing import NDArray
+
+from sparring.bench.filmstrip import draw_bones
+from sparring.server import cli
+from sparring.server.adapt import commands as adapt_commands
+from sparring.server.adapt import offline
+from sparring.server.library import catalog
+from sparring.server.motion import bvh, bvh_write, characters, kinematics, quat
+from sparring.server.motion.motion import Motion
+from sparring.server.quality import contacts, figures
+from sparring.server.search.database import Database
+
+F64 = NDArray[np.float64]
+ORDERS = ("kick-left", "kick-right", "punch-left", "punch-right")
+#: Databases: None for the built-in library, else a capture folder and its `db build` flags.
+DATABASES: dict[str, tuple[str, list[str]] | None] = {
+    "library": None,
+    "accad": ("accad-male2", []),
+    "bandai": ("bandai-namco-1", ["--mirror"]),  # Bandai's only kick is a right one
+}
+SUPPORT = (("LeftFoot", "LeftToeBase"), ("RightFoot", "RightToeBase"))  # heel, ball
+#: Issue 11's targets: (figure, bound, at least).
+TARGETS = {
+    "pelvis_ratio": (0.70, True), "lowest_joint_m": (-0.01, True),
+    "lowest_heel_m": (-0.01, True), "support_skating_m": (0.01, False),
+    "worst_skating_m": (0.02, False), "peak_joint_speed_m_s": (15.0, False),
+    "root_speed_m_s": (4.0, False), "bone_change_m": (1e-6, False), "flips": (0.0, False),
+    "hit_m": (0.01, False),
+}  # fmt: skip
+Loader = Callable[[str], offline.Clip]
+
+
+def targets(order: str, height_m: float) -> list[F64]:
+    """Comfortable targets for a fighter ``height_m`` tall at the origin facing +Z:
+    a head-high, a chest-high and a body strike, on the striking side or centred."""
+    s, side = height_m / 1.75, (1.0 if order.endswith("left") else -1.0)
+    if order.startswith("punch"):
+        rows = [(0.12 * side, 1.35, 0.5), (0.0, 1.2, 0.55), (0.08 * side, 1.05, 0.5)]
+    else:
+        rows = [(0.15 * side, 1.0, 0.65), (0.1 * side, 0.7, 0.7), (0.1 * side, 0.55, 0.7)]
+    return [np.array(r) * s for r in rows]
+
+
+def support_skating_m(out: offline.Result, gpos_m: F64, foot: tuple[int, int]) -> float:
+    """The support foot's worst horizontal travel while held: over d(t)'s window, run by
+    run of the contacts the pipeline held it in (``Strike.planted``: a step the capture
+    takes on it is a step), each frame's step that of its stiller point (``foot``: heel,
+    ball), as ``quality.contacts`` measures skating."""
+    first, last = out.strike.window
+    held = out.strike.planted[first : last + 1, out.support].astype(np.int8)
+    path = gpos_m[offline.LEAD_FRAMES + first : offline.LEAD_FRAMES + last + 1, list(foot)]
+    step = contacts.steps_m(path).min(axis=-1)
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], held, [0]))))
+    runs = [step[a : b - 1].sum() for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    return float(max(runs, default=0.0))
+
+
+def _figures(q: figures.Quality) -> dict[str, float]:
+    keys = ("pelvis_ratio", "lowest_joint_m", "lowest_heel_m", "worst_skating_m",
+            "skating_p99_m", "peak_joint_speed_m_s", "root_speed_m_s", "bone_change_m")  # fmt: skip
+    return {k: float(getattr(q, k)) for k in keys} | {"flips": float(q.n_flips)}
+
+
+def strike_row(db: Database, load: Loader, ch: characters.Character, order: str, t: F64
+               ) -> tuple[dict[str, Any], Motion]:  # fmt: skip
+    """One produced strike's figures (from its BVH text) and the motion read back."""
+    res, out, _ = adapt_commands.strike(db, order, t, ch, load)
+    m = bvh.parse(bvh_write.dumps(out.motion))
+    gpos = kinematics.positions(m)
+    eff = m.skeleton.index(ch.strike_joint(order))
+    hit = float(np.linalg.norm(gpos[out.contact_frame, eff] - t))
+    foot = (m.skeleton.index(SUPPORT[out.support][0]), m.skeleton.index(SUPPORT[out.support][1]))
+    row = _figures(figures.measure_motion(m)) | {
+        "support_skating_m": support_skating_m(out, gpos, foot),
+        "hit_m": hit if out.strike.reachable else float("inf"),
+        "character": ch.name, "order": order, "target_m": np.round(t, 3).tolist(),
+        "clip": res.clip,
+    }  # fmt: skip
+    return row, m
+
+
+def naive_row(db: Database, load: Loader, ch: characters.Character, order: str, t: F64
+              ) -> dict[str, Any]:  # fmt: skip
+    """The built-in clip the search chose, its joint angles and root path copied onto the
+    character and aligned as searched: what retargeting without adaptation plays."""
+    res, _, _ = adapt_commands.strike(db, order, t, ch, load)
+    src = catalog.load_motion(res.clip)
+    lpos = np.broadcast_to(ch.skeleton.offsets_m, src.lpos_m.shape).copy()
+    q = quat.yaw_rotation(np.float64(res.align_yaw_rad))
+    lpos[:, 0] = quat.apply(q, src.lpos_m[:, 0]) + np.asarray(res.align_translation_m) * [1, 0, 1]
+    lrot = src.lrot.copy()
+    lrot[:, 0] = quat.mul(q, src.lrot[:, 0])
+    m = Motion(ch.skeleton, lrot, lpos, src.frame_time_s)
+    return _figures(figures.measure_motion(m)) | {"character": ch.name, "clip": res.clip}
+
+
+def _database(name: str, mocap: Path, tmp: Path) -> tuple[Database, Loader, Path | None]:
+    spec = DATABASES[name]
+    if spec is None:
+        db, load = adapt_commands.database(None, None)
+        return db, load, None
+    folder, flags = spec
+    path = tmp / f"{name}.npz"
+    if cli.main(["db", "build", str(mocap / folder), *flags, "--out", str(path)]) != 0:
+        raise RuntimeError(f"db build {folder} failed")
+    db, load = adapt_commands.database(str(path), None)
+    return db, load, mocap / folder
+
+
+def source_rows(db: Database, folder: Path | None) -> list[dict[str, Any]]:
+    """The figures of the database's strike clips as captured (or authored), their own
+    files (a mirrored copy is its source's mirror: the same figures)."""
+    names = sorted({c.name.split("~")[0] for c in db.clips if c.kind in ("punch", "kick")})
+    rows = []
+    for name in names:
+        m = catalog.load_motion(name) if folder is None else figures.read(folder / f"{name}.bvh")
+        rows.append(_figures(figures.measure_motion(m)) | {"clip": name})
+    return rows
+
+
+def worst(rows: list[dict[str, Any]]) -> dict[str, float]:
+    """Per figure of ``TARGETS`` (and the skating p99), the worst over ``rows``."""
+    out = {}
+    for k, (_, at_least) in TARGETS.items():
+        vals = [r[k] for r in rows if k in r]
+        if vals:
+            out[k] = float(min(vals) if at_least else max(vals))
+    if rows and "skating_p99_m" in rows[0]:
+        out["skating_p99_m"] = float(max(r["skating_p99_m"] for r in rows))
+    return out
+
+
+def missed(row: dict[str, Any]) -> list[str]:
+    """The targets of ``TARGETS`` one row misses."""
+    return [k for k, (b, at_least) in TARGETS.items()
+            if k in row and not (row[k] >= b if at_least else row[k] <= b)]  # fmt: skip
+
+
+def run(mocap: Path, out: Path, names: tuple[str, ...] | None = None) -> dict[str, Any]:
+    """The grid on every database; per database and character the worst figures of the
+    adapted strikes, beside the naive retarget (library) and the source clips; a filmstrip
+    of each database's worst strike (``quality_<db>.png`` in ``out``)."""
+    chars = [c for n, c in characters.library().items() if names is None or n in names]
+    result: dict[str, Any] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in DATABASES:
+            db, load, folder = _database(name, mocap, Path(tmp))
+            rows, bad = [], None
+            for ch, order in itertools.product(chars, ORDERS):
+                for t in targets(order, ch.height_m):
+                    row, m = strike_row(db, load, ch, order, t)
+                    rows.append(row)
+                    key = (len(missed(row)), row["peak_joint_speed_m_s"])
+                    if bad is None or key > bad[0]:
+                        bad = (key, row, m)
+            naive = ([naive_row(db, load, ch, o, t) for ch, o in itertools.product(chars, ORDERS)
+                      for t in targets(o, ch.height_m)] if folder is None else [])  # fmt: skip
+            assert bad is not None
+            result[name] = {
+                "characters": {c.name: worst([r for r in rows if r["character"] == c.name])
+                               for c in chars},
+                "missing": {k: sum(k in missed(r) for r in rows) for k in TARGETS},
+                "strikes": len(rows),
+                "naive": worst(naive) if naive else None,
+                "source": worst(source_rows(db, folder)),
+                "worst_case": bad[1] | {"missed": missed(bad[1])},
+            }
+            filmstrip(bad[2], bad[1], out / f"quality_{name}.png")
+    return result
+
+
+def filmstrip(m: Motion, row: dict[str, Any], path: Path, n: int = 8) -> None:
+    """Side and front views of ``m`` around its fastest frame, ``n`` frames each."""
+    g = kinematics.positions(m)
+    v = figures.speeds_m_s(g, m.frame_time_s).max(axis=1)
+    k0 = int(np.argmax(v))
+    frames = np.clip(k0 + np.arange(-n // 2, n - n // 2) * 2, 0, len(g) - 1)
+    fig, axes = plt.subplots(2, n, figsize=(2.1 * n, 6.0), sharey=True, squeeze=False)
+    for r, plane in enumerate(((2, 1), (0, 1))):
+        for ax, f in zip(axes[r], frames, strict=True):
+            draw_bones(ax, g[f], m.skeleton.parents, m.skeleton.names, plane)
+            ax.axhline(0.0, color="gray", lw=0.8)
+            ax.set_aspect("equal")
+            ax.set_title(f"{(f - k0) * m.frame_time_s * 1e3:+.0f} ms, {v[f]:.1f} m/s", fontsize=8)
+    miss = ", ".join(missed(row)) or "none"
+    fig.suptitle(f"{row['character']} {row['order']} {row['target_m']} {row['clip']}; "
+                 f"missed: {miss}", fontsize=10)  # fmt: skip
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def table(result: dict[str, Any]) -> str:
+    """A text table: per database, each character's worst, the naive retarget and the
+    source clips; then the strikes missing each target."""
+    cols = [("pelvis", "pelvis_ratio", 1, ""), ("lowest", "lowest_joint_m", 100, "cm"),
+            ("heel", "lowest_heel_m", 100, "cm"), ("support", "support_skating_m", 100, "cm"),
+            ("skate", "worst_skating_m", 100, "cm"), ("peak", "peak_joint_speed_m_s", 1, "m/s"),
+            ("root", "root_speed_m_s", 1, "m/s"), ("flips", "flips", 1, ""),
+            ("hit", "hit_m", 100, "cm")]  # fmt: skip
+    head = f"{'database':9s}{'rows':10s}" + "".join(f"{c[0]:>10s}" for c in cols)
+    lines = [head]
+    for db, d in result.items():
+        rows = [(n, w) for n, w in d["characters"].items()]
+        rows += [("naive", d["naive"])] if d["naive"] else []
+        rows += [("source", d["source"])]
+        for label, w in rows:
+            cells = "".join(f"{w[k] * k_mul:>7.2f}{u:>3s}" if k in w else f"{'-':>10s}"
+                            for _, k, k_mul, u in cols)  # fmt: skip
+            lines.append(f"{db:9s}{label:10s}{cells}")
+        miss = ", ".join(f"{k} {v}" for k, v in d["missing"].items() if v) or "none"
+        lines.append(f"{'':9s}strikes missing a target (of {d['strikes']}): {miss}")
+    bounds = ", ".join(f"{k} {'>=' if a else '<='} {b}" for k, (b, a) in TARGETS.items())
+    return "\n".join([*lines, f"targets (issue 11): {bounds}"])
