@@ -354,8 +354,8 @@ def quality(q: R | None) -> str:
         "grid; beside them the naive retarget (the library's chosen clip, its joint angles "
         "copied) and the source clips themselves. The same targets are asserted by "
         "tests/quality/test_pipeline_quality.py (raw in quality.json):"
-        f"\n\n```\n{q['table']}\n```\n\nThe worst strike of each database, around its "
-        f"fastest frame (side, front):\n\n{films}\n"
+        f"\n\n```\n{q['table']}\n```\n\nThe worst strike of each database (side, then "
+        f"front), from 0.5 s before its contact to 0.5 s after:\n\n{films}\n"
     )
 
 

@@ -7,7 +7,8 @@ chest-high and a body strike), on the built-in library and on databases built fr
 alone (``server.quality``). Beside them: the source clips themselves (every clip of the
 kinds the database strikes with), and, for the built-in library, the naive retarget (the
 chosen clip's joint angles and root path copied onto the character, aligned as searched).
-The worst case of each database (most targets missed, then fastest joint) gets a filmstrip.
+The worst case of each database (most targets missed, then fastest joint) gets a filmstrip
+around its contact.
 ``tests/quality/test_pipeline_quality`` asserts the same targets on the same grid.
 """
 
@@ -100,7 +101,7 @@ def strike_row(db: Database, load: Loader, ch: characters.Character, order: str,
         "support_skating_m": support_skating_m(out, gpos, foot),
         "hit_m": hit if out.strike.reachable else float("inf"),
         "character": ch.name, "order": order, "target_m": np.round(t, 3).tolist(),
-        "clip": res.clip,
+        "clip": res.clip, "contact_frame": out.contact_frame,
     }  # fmt: skip
     return row, m
 
@@ -195,22 +196,25 @@ def run(mocap: Path, out: Path, names: tuple[str, ...] | None = None) -> dict[st
     return result
 
 
-def filmstrip(m: Motion, row: dict[str, Any], path: Path, n: int = 8) -> None:
-    """Side and front views of ``m`` around its fastest frame, ``n`` frames each."""
+def filmstrip(m: Motion, row: dict[str, Any], path: Path, n: int = 9) -> None:
+    """Side and front views of ``m``, ``n`` frames from 0.5 s before its contact to 0.5 s
+    after, each titled with its fastest joint's speed."""
     g = kinematics.positions(m)
     v = figures.speeds_m_s(g, m.frame_time_s).max(axis=1)
-    k0 = int(np.argmax(v))
-    frames = np.clip(k0 + np.arange(-n // 2, n - n // 2) * 2, 0, len(g) - 1)
-    fig, axes = plt.subplots(2, n, figsize=(2.1 * n, 6.0), sharey=True, squeeze=False)
+    c, half = int(row["contact_frame"]), round(0.5 / m.frame_time_s)
+    frames = np.clip(np.linspace(c - half, c + half, n).round().astype(int), 0, len(g) - 1)
+    fig, axes = plt.subplots(2, n, figsize=(2.0 * n, 6.0), sharey=True, squeeze=False)
     for r, plane in enumerate(((2, 1), (0, 1))):
         for ax, f in zip(axes[r], frames, strict=True):
             draw_bones(ax, g[f], m.skeleton.parents, m.skeleton.names, plane)
+            ax.plot(*np.asarray(row["target_m"])[list(plane)], "*", color="red", ms=12, mec="black")
             ax.axhline(0.0, color="gray", lw=0.8)
             ax.set_aspect("equal")
-            ax.set_title(f"{(f - k0) * m.frame_time_s * 1e3:+.0f} ms, {v[f]:.1f} m/s", fontsize=8)
+            label = "contact" if f == c else f"{(f - c) * m.frame_time_s * 1e3:+.0f} ms"
+            ax.set_title(f"{label}, {v[f]:.1f} m/s", fontsize=8)
     miss = ", ".join(missed(row)) or "none"
     fig.suptitle(f"{row['character']} {row['order']} {row['target_m']} {row['clip']}; "
-                 f"missed: {miss}", fontsize=10)  # fmt: skip
+                 f"missed: {miss} (side, then front)", fontsize=10)  # fmt: skip
     fig.tight_layout()
     fig.savefig(path, dpi=80)
     plt.close(fig)
