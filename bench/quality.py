@@ -32,9 +32,10 @@ from sparring.server import cli
 from sparring.server.adapt import commands as adapt_commands
 from sparring.server.adapt import offline
 from sparring.server.library import catalog
-from sparring.server.motion import bvh, bvh_write, characters, kinematics, quat
+from sparring.server.motion import characters, kinematics, quat
 from sparring.server.motion.motion import Motion
-from sparring.server.quality import contacts, figures
+from sparring.server.quality import figures
+from sparring.server.quality import targets as quality_targets
 from sparring.server.search.database import Database
 
 F64 = NDArray[np.float64]
@@ -45,15 +46,8 @@ DATABASES: dict[str, tuple[str, list[str]] | None] = {
     "accad": ("accad-male2", []),
     "bandai": ("bandai-namco-1", ["--mirror"]),  # Bandai's only kick is a right one
 }
-SUPPORT = (("LeftFoot", "LeftToeBase"), ("RightFoot", "RightToeBase"))  # heel, ball
-#: Issue 11's targets: (figure, bound, at least).
-TARGETS = {
-    "pelvis_ratio": (0.70, True), "lowest_joint_m": (-0.01, True),
-    "lowest_heel_m": (-0.01, True), "support_skating_m": (0.01, False),
-    "worst_skating_m": (0.02, False), "peak_joint_speed_m_s": (15.0, False),
-    "root_speed_m_s": (4.0, False), "bone_change_m": (1e-6, False), "flips": (0.0, False),
-    "hit_m": (0.01, False),
-}  # fmt: skip
+#: Issue 11's targets: figure -> (bound, at least), as the tests assert them.
+TARGETS = quality_targets.BOUNDS
 Loader = Callable[[str], offline.Clip]
 
 
@@ -68,20 +62,6 @@ def targets(order: str, height_m: float) -> list[F64]:
     return [np.array(r) * s for r in rows]
 
 
-def support_skating_m(out: offline.Result, gpos_m: F64, foot: tuple[int, int]) -> float:
-    """The support foot's worst horizontal travel while held: over d(t)'s window, run by
-    run of the contacts the pipeline held it in (``Strike.planted``: a step the capture
-    takes on it is a step), each frame's step that of its stiller point (``foot``: heel,
-    ball), as ``quality.contacts`` measures skating."""
-    first, last = out.strike.window
-    held = out.strike.planted[first : last + 1, out.support].astype(np.int8)
-    path = gpos_m[offline.LEAD_FRAMES + first : offline.LEAD_FRAMES + last + 1, list(foot)]
-    step = contacts.steps_m(path).min(axis=-1)
-    edges = np.flatnonzero(np.diff(np.concatenate(([0], held, [0]))))
-    runs = [step[a : b - 1].sum() for a, b in zip(edges[::2], edges[1::2], strict=True)]
-    return float(max(runs, default=0.0))
-
-
 def _figures(q: figures.Quality) -> dict[str, float]:
     keys = ("pelvis_ratio", "lowest_joint_m", "lowest_heel_m", "worst_skating_m",
             "skating_p99_m", "peak_joint_speed_m_s", "root_speed_m_s", "bone_change_m")  # fmt: skip
@@ -90,20 +70,15 @@ def _figures(q: figures.Quality) -> dict[str, float]:
 
 def strike_row(db: Database, load: Loader, ch: characters.Character, order: str, t: F64
                ) -> tuple[dict[str, Any], Motion]:  # fmt: skip
-    """One produced strike's figures (from its BVH text) and the motion read back."""
+    """One produced strike's figures (from its BVH text, ``adapt.commands.strike_quality``)
+    and the motion."""
     res, out, _ = adapt_commands.strike(db, order, t, ch, load)
-    m = bvh.parse(bvh_write.dumps(out.motion))
-    gpos = kinematics.positions(m)
-    eff = m.skeleton.index(ch.strike_joint(order))
-    hit = float(np.linalg.norm(gpos[out.contact_frame, eff] - t))
-    foot = (m.skeleton.index(SUPPORT[out.support][0]), m.skeleton.index(SUPPORT[out.support][1]))
-    row = _figures(figures.measure_motion(m)) | {
-        "support_skating_m": support_skating_m(out, gpos, foot),
-        "hit_m": hit if out.strike.reachable else float("inf"),
+    values, _ = adapt_commands.strike_quality(out, order, t, ch)
+    row = values | {
         "character": ch.name, "order": order, "target_m": np.round(t, 3).tolist(),
         "clip": res.clip, "contact_frame": out.contact_frame,
     }  # fmt: skip
-    return row, m
+    return row, out.motion
 
 
 def naive_row(db: Database, load: Loader, ch: characters.Character, order: str, t: F64
@@ -158,9 +133,8 @@ def worst(rows: list[dict[str, Any]]) -> dict[str, float]:
 
 
 def missed(row: dict[str, Any]) -> list[str]:
-    """The targets of ``TARGETS`` one row misses."""
-    return [k for k, (b, at_least) in TARGETS.items()
-            if k in row and not (row[k] >= b if at_least else row[k] <= b)]  # fmt: skip
+    """The targets of ``TARGETS`` one row misses (figure names)."""
+    return [k for k in TARGETS if k in row and not quality_targets.met(k, row[k])]
 
 
 def run(mocap: Path, out: Path, names: tuple[str, ...] | None = None) -> dict[str, Any]:

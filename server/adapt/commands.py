@@ -12,7 +12,8 @@ import numpy as np
 
 from sparring.server.adapt import offline
 from sparring.server.cli import Command
-from sparring.server.motion import bvh_write, characters, kinematics
+from sparring.server.motion import bvh, bvh_write, characters, kinematics
+from sparring.server.quality import contacts, figures, targets
 from sparring.server.search import commands as search_commands
 from sparring.server.search import dbfile, query
 from sparring.server.search.clips import ORDERS
@@ -70,12 +71,50 @@ def strike(
     return res, out, search_s
 
 
+#: The support foot's floor points (heel, ball), left then right.
+SUPPORT = (("LeftFoot", "LeftToeBase"), ("RightFoot", "RightToeBase"))
+
+
+def support_skating_m(out: offline.Result, gpos_m: np.ndarray, foot: tuple[int, int]) -> float:
+    """The support foot's worst horizontal travel while held: over d(t)'s window, run by
+    run of the contacts the pipeline held it in (``Strike.planted``: a step the capture
+    takes on it is a step), each frame's step that of its stiller point (``foot``: heel,
+    ball joint indices), as ``quality.contacts`` measures skating."""
+    first, last = out.strike.window
+    held = out.strike.planted[first : last + 1, out.support].astype(np.int8)
+    path = gpos_m[offline.LEAD_FRAMES + first : offline.LEAD_FRAMES + last + 1, list(foot)]
+    step = contacts.steps_m(path).min(axis=-1)
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], held, [0]))))
+    runs = [step[a : b - 1].sum() for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    return float(max(runs, default=0.0))
+
+
+def strike_quality(
+    out: offline.Result, order: str, target_m: np.ndarray, char: characters.Character
+) -> tuple[dict[str, float], figures.Quality]:
+    """Issue 11's figures of a produced strike (``quality.targets.BOUNDS``), measured from
+    its BVH text alone as any tool would read it, and the whole ``Quality``."""
+    m = bvh.parse(bvh_write.dumps(out.motion))
+    gpos = kinematics.positions(m)
+    q = figures.measure_motion(m)
+    hit = gpos[out.contact_frame, m.skeleton.index(char.strike_joint(order))]
+    foot = (m.skeleton.index(SUPPORT[out.support][0]), m.skeleton.index(SUPPORT[out.support][1]))
+    keys = ("pelvis_ratio", "lowest_joint_m", "lowest_heel_m", "worst_skating_m",
+            "skating_p99_m", "peak_joint_speed_m_s", "root_speed_m_s", "bone_change_m")  # fmt: skip
+    values = {k: float(getattr(q, k)) for k in keys} | {
+        "flips": float(q.n_flips), "support_skating_m": support_skating_m(out, gpos, foot),
+        "hit_m": float(np.linalg.norm(hit - target_m)) if out.strike.reachable else float("inf"),
+    }  # fmt: skip
+    return values, q
+
+
 def strike_report(args: argparse.Namespace) -> dict[str, object]:
     """Run the pipeline for the parsed arguments, write the BVH, return the report."""
     char = characters.library()[args.character]
     db, load_clip = database(args.db, args.motions)
     res, out, search_s = strike(db, args.order, args.target, char, load_clip)
     bvh_write.write(args.out, out.motion)
+    values, _ = strike_quality(out, args.order, np.asarray(args.target), char)
     joint = char.strike_joint(args.order)
     m = out.motion
     _, gpos = kinematics.forward(m.skeleton, m.lrot[out.contact_frame], m.lpos_m[out.contact_frame])
@@ -94,6 +133,9 @@ def strike_report(args: argparse.Namespace) -> dict[str, object]:
         "search_ms": round(search_s * 1e3, 3),
         # adaptation alone (scale, feet, constraint solve), not loading, guard or blending
         "adapt_us_per_frame": round(out.adapt_s * 1e6 / max(out.strike.lrot.shape[0], 1), 1),
+        # the written motion as a body: issue 11's figures, and the targets it misses
+        "quality": {k: round(v, 6) for k, v in values.items()},
+        "misses": targets.misses(values),
     }
 
 
@@ -107,6 +149,10 @@ def _run_strike(args: argparse.Namespace) -> int:
             f"{report['clip']} on {report['character']}: error {report['error_m']} m "
             f"at frame {report['contact_frame']}{reach} -> {args.out}"
         )
+        misses = report["misses"]
+        assert isinstance(misses, list)
+        said = "misses " + "; ".join(misses) if misses else "every target met"
+        print(f"motion quality: {said}")
     return 0
 
 

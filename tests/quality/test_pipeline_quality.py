@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sparring.bench.quality import SUPPORT, support_skating_m, targets
+from sparring.bench.quality import targets
 from sparring.server import cli
 from sparring.server.adapt import commands as adapt_commands
 from sparring.server.adapt import offline
@@ -75,11 +75,13 @@ def _row(db: Database, load: Loader, ch: characters.Character, order: str, t: np
     m = bvh.parse(bvh_write.dumps(out.motion))  # measured from the BVH text alone
     gpos = kinematics.positions(m)
     hit = gpos[out.contact_frame, m.skeleton.index(ch.strike_joint(order))]
+    heel, ball = adapt_commands.SUPPORT[out.support]
+    support = (m.skeleton.index(heel), m.skeleton.index(ball))
     return Row(
         f"{ch.name} {order} {np.round(t, 2).tolist()}",
         res.clip,
         figures.measure_motion(m),
-        support_skating_m(out, gpos, tuple(m.skeleton.index(j) for j in SUPPORT[out.support])),
+        adapt_commands.support_skating_m(out, gpos, support),
         float(np.linalg.norm(hit - t)),
         bool(out.strike.reachable),
     )
