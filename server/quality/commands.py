@@ -20,7 +20,8 @@ def line(name: str, q: figures.Quality) -> str:
     flips = ",".join(f"{k}x{v}" for k, v in q.flips.items()) or "none"
     return (
         f"{name}: pelvis {q.pelvis_ratio:.2f} of standing, lowest {q.lowest_joint} "
-        f"{q.lowest_joint_m * 100:+.1f} cm, skating {q.worst_skating_m * 100:.1f} cm, "
+        f"{q.lowest_joint_m * 100:+.1f} cm, heel {q.lowest_heel_m * 100:+.1f} cm, "
+        f"skating {q.worst_skating_m * 100:.1f} cm, "
         f"peak {q.fastest_joint} {q.peak_joint_speed_m_s:.1f} m/s, root "
         f"{q.root_speed_m_s:.1f} m/s, bones {q.bone_change_m * 1000:.2f} mm, flips {flips}"
     )

@@ -265,6 +265,15 @@ def test_the_quality_command_prints_json_per_file() -> None:
     assert sorted(doc) == sorted(files)
     assert doc[files[1]]["fastest_joint"] == "Toes_R"
     assert len(doc[files[0]]["skating_m"]) == 2
+    assert -0.05 < doc[files[0]]["lowest_heel_m"] < 0.05  # a capture's heel near its floor
+
+
+def test_the_quality_command_prints_a_line_per_file_with_the_heel() -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "sparring.server.cli", "quality", str(ACCAD[0])],
+        capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    assert out.stdout.startswith(str(ACCAD[0]) + ": pelvis ") and " cm, heel " in out.stdout
 
 
 def test_the_quality_command_names_a_bad_file_and_exits_2(tmp_path: object) -> None:
