@@ -36,6 +36,7 @@ from sparring.server.motion import characters, kinematics, quat
 from sparring.server.motion.motion import Motion
 from sparring.server.quality import figures
 from sparring.server.quality import targets as quality_targets
+from sparring.server.search import query
 from sparring.server.search.database import Database
 
 F64 = NDArray[np.float64]
@@ -62,30 +63,22 @@ def targets(order: str, height_m: float) -> list[F64]:
     return [np.array(r) * s for r in rows]
 
 
-def _figures(q: figures.Quality) -> dict[str, float]:
-    keys = ("pelvis_ratio", "lowest_joint_m", "lowest_heel_m", "worst_skating_m",
-            "skating_p99_m", "peak_joint_speed_m_s", "root_speed_m_s", "bone_change_m")  # fmt: skip
-    return {k: float(getattr(q, k)) for k in keys} | {"flips": float(q.n_flips)}
-
-
 def strike_row(db: Database, load: Loader, ch: characters.Character, order: str, t: F64
-               ) -> tuple[dict[str, Any], Motion]:  # fmt: skip
-    """One produced strike's figures (from its BVH text, ``adapt.commands.strike_quality``)
-    and the motion."""
+               ) -> tuple[dict[str, Any], Motion, query.SearchResult]:  # fmt: skip
+    """One produced strike's figures (from its BVH text, ``adapt.commands.strike_quality``),
+    the motion, and the search's choice."""
     res, out, _ = adapt_commands.strike(db, order, t, ch, load)
     values, _ = adapt_commands.strike_quality(out, order, t, ch)
     row = values | {
         "character": ch.name, "order": order, "target_m": np.round(t, 3).tolist(),
         "clip": res.clip, "contact_frame": out.contact_frame,
     }  # fmt: skip
-    return row, out.motion
+    return row, out.motion, res
 
 
-def naive_row(db: Database, load: Loader, ch: characters.Character, order: str, t: F64
-              ) -> dict[str, Any]:  # fmt: skip
-    """The built-in clip the search chose, its joint angles and root path copied onto the
-    character and aligned as searched: what retargeting without adaptation plays."""
-    res, _, _ = adapt_commands.strike(db, order, t, ch, load)
+def naive_row(ch: characters.Character, res: query.SearchResult) -> dict[str, Any]:
+    """The built-in clip the search chose (``res``), its joint angles and root path copied
+    onto the character and aligned as searched: what retargeting without adaptation plays."""
     src = catalog.load_motion(res.clip)
     lpos = np.broadcast_to(ch.skeleton.offsets_m, src.lpos_m.shape).copy()
     q = quat.yaw_rotation(np.float64(res.align_yaw_rad))
@@ -93,7 +86,8 @@ def naive_row(db: Database, load: Loader, ch: characters.Character, order: str, 
     lrot = src.lrot.copy()
     lrot[:, 0] = quat.mul(q, src.lrot[:, 0])
     m = Motion(ch.skeleton, lrot, lpos, src.frame_time_s)
-    return _figures(figures.measure_motion(m)) | {"character": ch.name, "clip": res.clip}
+    return quality_targets.values_of(figures.measure_motion(m)) | {"character": ch.name,
+                                                                   "clip": res.clip}  # fmt: skip
 
 
 def _database(name: str, mocap: Path, tmp: Path) -> tuple[Database, Loader, Path | None]:
@@ -116,7 +110,7 @@ def source_rows(db: Database, folder: Path | None) -> list[dict[str, Any]]:
     rows = []
     for name in names:
         m = catalog.load_motion(name) if folder is None else figures.read(folder / f"{name}.bvh")
-        rows.append(_figures(figures.measure_motion(m)) | {"clip": name})
+        rows.append(quality_targets.values_of(figures.measure_motion(m)) | {"clip": name})
     return rows
 
 
@@ -146,16 +140,16 @@ def run(mocap: Path, out: Path, names: tuple[str, ...] | None = None) -> dict[st
     with tempfile.TemporaryDirectory() as tmp:
         for name in DATABASES:
             db, load, folder = _database(name, mocap, Path(tmp))
-            rows, bad = [], None
+            rows, naive, bad = [], [], None
             for ch, order in itertools.product(chars, ORDERS):
                 for t in targets(order, ch.height_m):
-                    row, m = strike_row(db, load, ch, order, t)
+                    row, m, res = strike_row(db, load, ch, order, t)
                     rows.append(row)
+                    if folder is None:  # the built-in library: its clips are ours to copy
+                        naive.append(naive_row(ch, res))
                     key = (len(missed(row)), row["peak_joint_speed_m_s"])
                     if bad is None or key > bad[0]:
                         bad = (key, row, m)
-            naive = ([naive_row(db, load, ch, o, t) for ch, o in itertools.product(chars, ORDERS)
-                      for t in targets(o, ch.height_m)] if folder is None else [])  # fmt: skip
             assert bad is not None
             result[name] = {
                 "characters": {c.name: worst([r for r in rows if r["character"] == c.name])

@@ -99,12 +99,10 @@ def strike_quality(
     q = figures.measure_motion(m)
     hit = gpos[out.contact_frame, m.skeleton.index(char.strike_joint(order))]
     foot = (m.skeleton.index(SUPPORT[out.support][0]), m.skeleton.index(SUPPORT[out.support][1]))
-    keys = ("pelvis_ratio", "lowest_joint_m", "lowest_heel_m", "worst_skating_m",
-            "skating_p99_m", "peak_joint_speed_m_s", "root_speed_m_s", "bone_change_m")  # fmt: skip
-    values = {k: float(getattr(q, k)) for k in keys} | {
-        "flips": float(q.n_flips), "support_skating_m": support_skating_m(out, gpos, foot),
+    values = targets.values_of(q) | {
+        "support_skating_m": support_skating_m(out, gpos, foot),
         "hit_m": float(np.linalg.norm(hit - target_m)) if out.strike.reachable else float("inf"),
-    }  # fmt: skip
+    }
     return values, q
 
 

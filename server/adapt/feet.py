@@ -54,7 +54,7 @@ def detect(
     speed = np.concatenate((v[:1], np.maximum(v[1:], v[:-1]), v[-1:]), axis=0)
     flat = (above < height_m) & (speed < speed_m_s)
     ball = (above < BALL_HEIGHT_M) & (speed < BALL_SPEED_M_S)  # heel up, on the ball
-    return fill_gaps(np.asarray(flat | ball), toe_base_m=np.asarray(toe_base_m))
+    return fill_gaps(np.asarray(flat | ball), toe_base_m=toe_base_m)
 
 
 def fill_gaps(
@@ -69,7 +69,7 @@ def fill_gaps(
     n = planted.shape[0]
     idx = np.arange(n)[:, None]
     inside = (last >= 0) & (nxt < n) & (nxt - last - 1 <= max_gap)
-    if toe_base_m is not None and toe_base_m.ndim == 3:
+    if toe_base_m is not None:
         xz, side = toe_base_m[..., [0, 2]], np.arange(2)[None, :]
         moved = xz[np.minimum(nxt, n - 1), side] - xz[np.maximum(last, 0), side]
         inside &= np.linalg.norm(moved, axis=-1) <= STEP_M

@@ -8,8 +8,8 @@ Speed is part of the rule because captured feet shuffle along the floor between
 stances (ACCAD's advances keep the ankle within 2 cm of its standing height): a
 foot moving faster than 1 cm per frame at 30 Hz is stepping, not standing. So this
 figure does not see a planted foot that glides faster than that; a strike's support
-foot is measured over the runs the pipeline holds it in separately (``path_length_m``),
-and pops show in the speeds.
+foot is measured over the runs the pipeline holds it in separately
+(``adapt.commands.support_skating_m``), and pops show in the speeds.
 
 A foot is in contact while any of its points is (``detect``). Skating of a
 contact: the foot's horizontal path over the run, each frame's step that of its
@@ -58,11 +58,6 @@ def horizontal_speed(points_m: Array, dt_s: float) -> Array:
 def steps_m(points_m: Array) -> Array:
     """``(F - 1, ...)`` horizontal distance each point moves from one frame to the next."""
     return np.asarray(np.linalg.norm(np.diff(points_m[..., [0, 2]], axis=0), axis=-1))
-
-
-def path_length_m(points_m: Array) -> Array:
-    """``(...)`` horizontal path length of ``(F, ..., 3)`` points over all their frames."""
-    return np.asarray(steps_m(points_m).sum(axis=0))
 
 
 def _run_ids(flags: NDArray[np.bool_]) -> NDArray[np.int64]:

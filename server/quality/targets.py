@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from sparring.server.quality.figures import Quality
+
 #: figure -> (bound, at least). Metres, m/s; flips counted; hit_m inf when unreachable.
 BOUNDS: dict[str, tuple[float, bool]] = {
     "pelvis_ratio": (0.70, True),
@@ -23,6 +25,17 @@ BOUNDS: dict[str, tuple[float, bool]] = {
     "flips": (0.0, False),
     "hit_m": (0.01, False),
 }
+
+
+#: The figures of ``BOUNDS`` (and the skating p99) a ``Quality`` itself holds.
+_OF_QUALITY = ("pelvis_ratio", "lowest_joint_m", "lowest_heel_m", "worst_skating_m",
+               "skating_p99_m", "peak_joint_speed_m_s", "root_speed_m_s", "bone_change_m")
+
+
+def values_of(q: Quality) -> dict[str, float]:
+    """The figures of one motion under the names of ``BOUNDS`` (flips counted), all but
+    the two a motion alone cannot give: the support foot's held skating and the hit."""
+    return {k: float(getattr(q, k)) for k in _OF_QUALITY} | {"flips": float(q.n_flips)}
 
 
 def met(figure: str, value: float) -> bool:

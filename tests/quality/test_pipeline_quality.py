@@ -24,8 +24,8 @@ from sparring.bench.quality import targets
 from sparring.server import cli
 from sparring.server.adapt import commands as adapt_commands
 from sparring.server.adapt import offline
-from sparring.server.motion import bvh, bvh_write, characters, kinematics
-from sparring.server.quality import figures
+from sparring.server.motion import characters
+from sparring.server.quality import targets as quality_targets
 from sparring.server.search.database import Database
 from tests.conftest import MOCAP
 
@@ -48,14 +48,12 @@ HIT_MAX_M = 0.01
 
 @dataclass(frozen=True)
 class Row:
-    """One produced strike and its figures."""
+    """One produced strike and its figures (``adapt.commands.strike_quality``: from the
+    BVH text alone; ``hit_m`` inf for an unreachable target)."""
 
     case: str
     clip: str
-    quality: figures.Quality
-    support_skating_m: float
-    hit_m: float
-    reachable: bool
+    values: dict[str, float]
 
 
 @pytest.fixture(scope="session")
@@ -72,19 +70,8 @@ def databases(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 def _row(db: Database, load: Loader, ch: characters.Character, order: str, t: np.ndarray) -> Row:
     res, out, _ = adapt_commands.strike(db, order, t, ch, load)
-    m = bvh.parse(bvh_write.dumps(out.motion))  # measured from the BVH text alone
-    gpos = kinematics.positions(m)
-    hit = gpos[out.contact_frame, m.skeleton.index(ch.strike_joint(order))]
-    heel, ball = adapt_commands.SUPPORT[out.support]
-    support = (m.skeleton.index(heel), m.skeleton.index(ball))
-    return Row(
-        f"{ch.name} {order} {np.round(t, 2).tolist()}",
-        res.clip,
-        figures.measure_motion(m),
-        adapt_commands.support_skating_m(out, gpos, support),
-        float(np.linalg.norm(hit - t)),
-        bool(out.strike.reachable),
-    )
+    values, _ = adapt_commands.strike_quality(out, order, t, ch)
+    return Row(f"{ch.name} {order} {np.round(t, 2).tolist()}", res.clip, values)
 
 
 _ROWS: dict[str, list[Row]] = {}
@@ -112,12 +99,7 @@ class Target:
     at_least: bool  # True: figure >= bound; False: figure <= bound
 
     def value(self, row: Row) -> float:
-        if self.figure == "flips":
-            return float(row.quality.n_flips)
-        if self.figure == "hit_m":  # an unreachable comfortable target counts as a miss
-            return row.hit_m if row.reachable else float("inf")
-        source = row if hasattr(row, self.figure) else row.quality
-        return float(getattr(source, self.figure))
+        return row.values[self.figure]  # an unreachable comfortable target: hit_m inf
 
     def worst(self, table: list[Row]) -> tuple[float, Row]:
         pick = min if self.at_least else max
@@ -174,3 +156,9 @@ def test_every_strike_meets_the_quality_target(
     t = TARGETS[target]
     value, row = t.worst(rows(db, databases))
     assert t.met(value), f"{target}: {value:.4g} (bound {t.bound}) on {row.case} ({row.clip})"
+
+
+def test_the_products_bounds_are_the_issues() -> None:
+    """``sparring strike`` and ``make bench`` judge by ``quality.targets.BOUNDS``: the same
+    figures and bounds as asserted here, so neither can drift from issue 11's numbers."""
+    assert {t.figure: (t.bound, t.at_least) for t in TARGETS.values()} == quality_targets.BOUNDS
