@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from sparring.bench.filmstrip import draw_bones
 from sparring.server import cli
 from sparring.server.adapt import commands as adapt_commands
-from sparring.server.adapt import offline
+from sparring.server.adapt import fallback, offline
 from sparring.server.library import catalog
 from sparring.server.motion import characters, kinematics, quat
 from sparring.server.motion.motion import Motion
@@ -64,16 +64,29 @@ def targets(order: str, height_m: float) -> list[F64]:
 
 
 def strike_row(db: Database, load: Loader, ch: characters.Character, order: str, t: F64
-               ) -> tuple[dict[str, Any], Motion, query.SearchResult]:  # fmt: skip
-    """One produced strike's figures (from its BVH text, ``adapt.commands.strike_quality``),
-    the motion, and the search's choice."""
-    res, out, _ = adapt_commands.strike(db, order, t, ch, load)
-    values, _ = adapt_commands.strike_quality(out, order, t, ch)
-    row = values | {
-        "character": ch.name, "order": order, "target_m": np.round(t, 3).tolist(),
-        "clip": res.clip, "contact_frame": out.contact_frame,
+               ) -> tuple[dict[str, Any], Motion | None, query.SearchResult | None]:  # fmt: skip
+    """One strike as `sparring strike` plays it (``adapt.commands.strike``: the search's
+    best clip, or the next while one misses a target): its figures (from its BVH text),
+    the clips passed over, the motion and the search's choice; a refused strike's row has
+    its reason, and no motion."""
+    case = {"character": ch.name, "order": order, "target_m": np.round(t, 3).tolist()}
+    try:
+        made = adapt_commands.strike(db, order, t, ch, load)
+    except fallback.RefusedError as refused:
+        return case | {"refused": str(refused), "rejected": [r.to_dict() for r in
+                                                             refused.rejected]}, None, None
+    row = made.values | case | {
+        "clip": made.search.clip, "contact_frame": made.out.contact_frame,
+        "rejected": [r.to_dict() for r in made.rejected],
     }  # fmt: skip
-    return row, out.motion, res
+    return row, made.out.motion, made.search
+
+
+def first_missed(row: dict[str, Any]) -> list[str]:
+    """The targets the search's first choice missed (figure names, from the fallback's
+    ``"figure value (bound)"`` texts): none when it was played."""
+    rejected = row.get("rejected") or [{"misses": []}]
+    return [m.split(" ")[0] for m in rejected[0]["misses"]]
 
 
 def naive_row(ch: characters.Character, res: query.SearchResult) -> dict[str, Any]:
@@ -140,10 +153,13 @@ def run(mocap: Path, out: Path, names: tuple[str, ...] | None = None) -> dict[st
     with tempfile.TemporaryDirectory() as tmp:
         for name in DATABASES:
             db, load, folder = _database(name, mocap, Path(tmp))
-            rows, naive, bad = [], [], None
+            rows, naive, refused, bad = [], [], [], None
             for ch, order in itertools.product(chars, ORDERS):
                 for t in targets(order, ch.height_m):
                     row, m, res = strike_row(db, load, ch, order, t)
+                    if m is None or res is None:
+                        refused.append(row)
+                        continue
                     rows.append(row)
                     if folder is None:  # the built-in library: its clips are ours to copy
                         naive.append(naive_row(ch, res))
@@ -155,11 +171,16 @@ def run(mocap: Path, out: Path, names: tuple[str, ...] | None = None) -> dict[st
                 "characters": {c.name: worst([r for r in rows if r["character"] == c.name])
                                for c in chars},
                 "missing": {k: sum(k in missed(r) for r in rows) for k in TARGETS},
-                "strikes": len(rows),
+                # what the fallback saved: the search's first choices missing each target
+                "first_missing": {k: sum(k in first_missed(r) for r in rows + refused)
+                                  for k in TARGETS},
+                "strikes": len(rows) + len(refused),
+                "fallbacks": sum(bool(r["rejected"]) for r in rows),
+                "refused": refused,
                 "naive": worst(naive) if naive else None,
                 "source": worst(source_rows(db, folder)),
                 "worst_case": bad[1] | {"missed": missed(bad[1])},
-            }
+            }  # fmt: skip
             filmstrip(bad[2], bad[1], out / f"quality_{name}.png")
     return result
 
@@ -207,6 +228,14 @@ def table(result: dict[str, Any]) -> str:
                             for _, k, k_mul, u in cols)  # fmt: skip
             lines.append(f"{db:9s}{label:10s}{cells}")
         miss = ", ".join(f"{k} {v}" for k, v in d["missing"].items() if v) or "none"
-        lines.append(f"{'':9s}strikes missing a target (of {d['strikes']}): {miss}")
+        first = ", ".join(f"{k} {v}" for k, v in d["first_missing"].items() if v) or "none"
+        played = d["strikes"] - len(d["refused"])
+        lines.append(f"{'':9s}of {d['strikes']} strikes: {played} played "
+                     f"({d['fallbacks']} on a fallback clip), {len(d['refused'])} refused")
+        lines.append(f"{'':9s}search's first choice missing a target: {first}")
+        lines.append(f"{'':9s}played strikes missing a target: {miss}")
+        for r in d["refused"]:
+            lines.append(f"{'':9s}refused {r['character']} {r['order']} {r['target_m']}: "
+                         f"{r['refused']}")
     bounds = ", ".join(f"{k} {'>=' if a else '<='} {b}" for k, (b, a) in TARGETS.items())
     return "\n".join([*lines, f"targets (issue 11): {bounds}"])

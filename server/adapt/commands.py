@@ -3,17 +3,21 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
-from sparring.server.adapt import offline
+from sparring.server.adapt import fallback, offline
 from sparring.server.cli import Command
-from sparring.server.motion import bvh, bvh_write, characters, kinematics
-from sparring.server.quality import contacts, figures, targets
+from sparring.server.motion import bvh, bvh_write, characters, joint_map, kinematics
+from sparring.server.quality import figures
+from sparring.server.quality import roles as rl
+from sparring.server.quality import strike as quality_strike
 from sparring.server.search import commands as search_commands
 from sparring.server.search import dbfile, query
 from sparring.server.search.clips import ORDERS
@@ -53,87 +57,103 @@ def database(
     )
 
 
+@dataclass(frozen=True, eq=False)
+class Produced:
+    """A strike ``sparring strike`` plays: the search's answer for the clip played, the
+    whole output, the seconds of every search run, issue 11's figures of the output
+    (``quality.strike.values``) and its ``Quality``, and the clips passed over first."""
+
+    search: query.SearchResult
+    out: offline.Result
+    search_s: float
+    values: dict[str, float]
+    quality: figures.Quality
+    rejected: tuple[fallback.Rejected, ...]
+
+
 def strike(
     db: Database,
     order: str,
     target_m: np.ndarray,
     char: characters.Character,
     load_clip: Callable[[str], offline.Clip],
-) -> tuple[query.SearchResult, offline.Result, float]:
+) -> Produced:
     """What ``sparring strike`` plays: search ``db`` from the guard, align the clip
-    (``load_clip``, see ``database``), ``offline.run``; and the search's seconds."""
+    (``load_clip``, see ``database``), ``offline.run``, judge it; the next clip while one
+    misses a target (``fallback``). Raises ``fallback.RefusedError`` when none meets them."""
     posture = search_commands.pose_posture(char, offline.GUARD)
-    t0 = time.perf_counter()
-    res = query.search(db, order, target_m, posture, char.height_m)
-    search_s = time.perf_counter() - t0
-    clip = load_clip(res.clip).moved(res.align_yaw_rad, np.asarray(res.align_translation_m))
-    out = offline.run(clip, res.start_frame, res.contact_frame, order, target_m, char)
-    return res, out, search_s
+    spent = [0.0]
 
+    def attempt(exclude: frozenset[int]) -> fallback.Attempt[Produced]:
+        t0 = time.perf_counter()
+        res = query.search(db, order, target_m, posture, char.height_m, exclude=exclude)
+        spent[0] += time.perf_counter() - t0
+        clip = load_clip(res.clip).moved(res.align_yaw_rad, np.asarray(res.align_translation_m))
+        out = offline.run(clip, res.start_frame, res.contact_frame, order, target_m, char)
+        values, q = strike_quality(out, order, target_m, char)
+        made = Produced(res, out, 0.0, values, q, ())
+        misses = quality_strike.misses(values, bool(out.strike.reachable))
+        return fallback.Attempt(res.clip_index, res.clip, made, misses)
 
-#: The support foot's floor points (heel, ball), left then right.
-SUPPORT = (("LeftFoot", "LeftToeBase"), ("RightFoot", "RightToeBase"))
-
-
-def support_skating_m(out: offline.Result, gpos_m: np.ndarray, foot: tuple[int, int]) -> float:
-    """The support foot's worst horizontal travel while held: over d(t)'s window, run by
-    run of the contacts the pipeline held it in (``Strike.planted``: a step the capture
-    takes on it is a step), each frame's step that of its stiller point (``foot``: heel,
-    ball joint indices), as ``quality.contacts`` measures skating."""
-    first, last = out.strike.window
-    held = out.strike.planted[first : last + 1, out.support].astype(np.int8)
-    path = gpos_m[offline.LEAD_FRAMES + first : offline.LEAD_FRAMES + last + 1, list(foot)]
-    step = contacts.steps_m(path).min(axis=-1)
-    edges = np.flatnonzero(np.diff(np.concatenate(([0], held, [0]))))
-    runs = [step[a : b - 1].sum() for a, b in zip(edges[::2], edges[1::2], strict=True)]
-    return float(max(runs, default=0.0))
+    chosen, rejected = fallback.first_believable(order, len(query.clips_of(db, order)), attempt)
+    return dataclasses.replace(chosen.result, search_s=spent[0], rejected=rejected)
 
 
 def strike_quality(
     out: offline.Result, order: str, target_m: np.ndarray, char: characters.Character
 ) -> tuple[dict[str, float], figures.Quality]:
     """Issue 11's figures of a produced strike (``quality.targets.BOUNDS``), measured from
-    its BVH text alone as any tool would read it, and the whole ``Quality``."""
+    its BVH text alone as any tool would read it, and the whole ``Quality``. The support
+    foot is judged over the runs the pipeline held it in (``Strike.planted`` over d(t)'s
+    window: a step the capture takes on it is a step)."""
     m = bvh.parse(bvh_write.dumps(out.motion))
-    gpos = kinematics.positions(m)
-    q = figures.measure_motion(m)
-    hit = gpos[out.contact_frame, m.skeleton.index(char.strike_joint(order))]
-    foot = (m.skeleton.index(SUPPORT[out.support][0]), m.skeleton.index(SUPPORT[out.support][1]))
-    values = targets.values_of(q) | {
-        "support_skating_m": support_skating_m(out, gpos, foot),
-        "hit_m": float(np.linalg.norm(hit - target_m)) if out.strike.reachable else float("inf"),
-    }
-    return values, q
+    first, last = out.strike.window
+    held = np.zeros(m.lrot.shape[0], bool)
+    span = slice(offline.LEAD_FRAMES + first, offline.LEAD_FRAMES + last + 1)
+    held[span] = out.strike.planted[first : last + 1, out.support]
+    facts = quality_strike.Facts(
+        out.support, held, m.skeleton.index(char.strike_joint(order)), out.contact_frame,
+        np.asarray(target_m, dtype=np.float64), bool(out.strike.reachable),
+    )  # fmt: skip
+    roles = rl.from_joint_map(joint_map.detect(m.skeleton))
+    return quality_strike.values(m, roles, facts)
 
 
 def strike_report(args: argparse.Namespace) -> dict[str, object]:
-    """Run the pipeline for the parsed arguments, write the BVH, return the report."""
+    """Run the pipeline for the parsed arguments, write the BVH, return the report; a
+    refused strike writes nothing and reports the clips tried and why."""
     char = characters.library()[args.character]
     db, load_clip = database(args.db, args.motions)
-    res, out, search_s = strike(db, args.order, args.target, char, load_clip)
+    try:
+        made = strike(db, args.order, args.target, char, load_clip)
+    except fallback.RefusedError as refused:
+        return {
+            "refused": True, "character": char.name, "order": args.order,
+            "target_m": [float(v) for v in args.target], "reason": str(refused),
+            "rejected": [r.to_dict() for r in refused.rejected],
+        }  # fmt: skip
+    out, joint = made.out, char.strike_joint(args.order)
     bvh_write.write(args.out, out.motion)
-    values, _ = strike_quality(out, args.order, np.asarray(args.target), char)
-    joint = char.strike_joint(args.order)
-    m = out.motion
-    _, gpos = kinematics.forward(m.skeleton, m.lrot[out.contact_frame], m.lpos_m[out.contact_frame])
-    hit = gpos[m.skeleton.index(joint)]
-    support = ("LeftToeBase", "RightToeBase")[out.support]
+    hit = kinematics.positions(out.motion)[out.contact_frame, out.motion.skeleton.index(joint)]
     return {
-        "clip": res.clip,
+        "refused": False,
+        "clip": made.search.clip,
         "character": char.name,
         "effector_joint": joint,
-        "support_joint": support,
+        "support_joint": ("LeftToeBase", "RightToeBase")[out.support],
         "contact_frame": out.contact_frame,
         "effector_at_contact_m": [round(float(v), 6) for v in hit],
         "target_m": [float(v) for v in args.target],
         "error_m": round(float(np.linalg.norm(hit - args.target)), 6),
         "reachable": bool(out.strike.reachable),
-        "search_ms": round(search_s * 1e3, 3),
+        "search_ms": round(made.search_s * 1e3, 3),
         # adaptation alone (scale, feet, constraint solve), not loading, guard or blending
         "adapt_us_per_frame": round(out.adapt_s * 1e6 / max(out.strike.lrot.shape[0], 1), 1),
         # the written motion as a body: issue 11's figures, and the targets it misses
-        "quality": {k: round(v, 6) for k, v in values.items()},
-        "misses": targets.misses(values),
+        "quality": {k: round(v, 6) for k, v in made.values.items()},
+        "misses": quality_strike.misses(made.values, bool(out.strike.reachable)),
+        # the search's better-ranked clips whose strike missed a target, in order
+        "rejected": [r.to_dict() for r in made.rejected],
     }
 
 
@@ -141,12 +161,20 @@ def _run_strike(args: argparse.Namespace) -> int:
     report = strike_report(args)
     if args.json:
         print(json.dumps(report, indent=2))
-    else:
+    if report["refused"]:
+        if not args.json:
+            print(f"refused: {report['reason']}", file=sys.stderr)
+        return 1
+    if not args.json:
         reach = "" if report["reachable"] else " (out of reach: closest pose)"
         print(
             f"{report['clip']} on {report['character']}: error {report['error_m']} m "
             f"at frame {report['contact_frame']}{reach} -> {args.out}"
         )
+        rejected = report["rejected"]
+        assert isinstance(rejected, list)
+        for r in rejected:
+            print(f"passed over {r['clip']}: misses {'; '.join(r['misses'])}")
         misses = report["misses"]
         assert isinstance(misses, list)
         said = "misses " + "; ".join(misses) if misses else "every target met"

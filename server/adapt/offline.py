@@ -125,8 +125,7 @@ def run(
     lead_rot, lead_root, start_feet = guard_on(character, LEAD_FRAMES)
     planted = clip.planted()
     support = pipeline.support_side(order, planted, start, contact, clip.support)
-    _, begin = blend.sync(np.ones((LEAD_FRAMES, 2), bool), 0, planted, support, start)
-    begin = start if begin < 0 or begin >= contact else begin
+    begin = pipeline.strike_begin(planted, support, start, contact, clip.frame_time_s)
     end = pipeline.strike_end(len(clip.gpos_m), begin, contact, clip.frame_time_s)
     rep = rp.encode_clip(clip.gpos_m[begin:end], clip.grot[begin:end], clip.body)
     body = bd.body_of(character.skeleton)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from sparring.server.adapt import blend
 from sparring.server.adapt import body as bd
 from sparring.server.adapt import decode as dc
 from sparring.server.adapt import feet as ft
@@ -75,6 +76,23 @@ def window(order: str, planted: NDArray[np.bool_], contact: int) -> tuple[int, i
 #: strikes (Bandai's punch takes run 5 s of shuffling combinations) ends with the strike
 #: it was chosen for instead of playing the rest.
 RECOVERY_MIN_S = 0.6
+
+
+#: At least this long from a strike's first frame to contact: the blend from the current
+#: pose needs the time (a kick begun 2 frames before contact whips its foot at 23 m/s).
+MIN_LEAD_S = 0.25
+
+
+def strike_begin(
+    planted: NDArray[np.bool_], support: int, start: int, contact: int, dt_s: float
+) -> int:
+    """The clip frame a strike plays from: the first at or after the search's ``start``
+    with the ``support`` foot planted (``planted`` ``(F, 2)``: the capture's contacts), so
+    the strike starts standing where the fighter stands; never later than ``MIN_LEAD_S``
+    before ``contact``, nor before the clip."""
+    _, begin = blend.sync(np.ones((2, 2), bool), 0, planted, support, start, min_hold=1)
+    begin = start if begin < 0 or begin >= contact else begin
+    return max(0, min(begin, contact - round(MIN_LEAD_S / dt_s)))
 
 
 def strike_end(n_frames: int, begin: int, contact: int, dt_s: float) -> int:

@@ -11,6 +11,8 @@ at contact, and hands back a ``StrikePlan`` ready to play.
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import threading
 import time
 from collections.abc import Callable
@@ -19,22 +21,24 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from sparring.server.adapt import blend, feet, pipeline
 from sparring.server.adapt import body as bd
+from sparring.server.adapt import fallback, feet, footing, pipeline
 from sparring.server.adapt import representation as rp
 from sparring.server.adapt.offline import Clip
 from sparring.server.behaviour import captured
 from sparring.server.config import Config
-from sparring.server.motion import kinematics
+from sparring.server.motion import joint_map, kinematics
 from sparring.server.motion.characters import Character
 from sparring.server.motion.motion import Motion
 from sparring.server.motion.sampling import Pose
 from sparring.server.motion.skeleton import Skeleton
+from sparring.server.quality import strike as quality_strike
+from sparring.server.quality.roles import Roles
+from sparring.server.quality.roles import from_joint_map as roles_of
 from sparring.server.search import features, query
 from sparring.server.search.database import Database
 
 BLEND_IN_S = 0.15
-MIN_LEAD_S = 0.25  # at least this long from the strike's first frame to contact
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,12 +65,14 @@ class StrikePlan:
     align_yaw_rad: float  # the search's alignment of the clip to the posture
     align_translation_m: NDArray[np.float64]
     blend_in_s: float = BLEND_IN_S
+    rejected: tuple[fallback.Rejected, ...] = ()  # better-ranked clips that missed a target
 
 
 @dataclass(frozen=True)
 class _Chosen:
     clip: Clip
     name: str
+    index: int  # the clip's database index (-1: not searched for)
     start: int
     contact: int
     search_ms: float
@@ -93,6 +99,7 @@ class Planner:
         self._clips: dict[str, Clip] = {}
         self._bodies: dict[str, bd.Body] = {}
         self._defences: dict[str, tuple[captured.CapturedDefence, ...]] = {}
+        self._role_cache: dict[str, Roles] = {}
         self._lock = threading.Lock()
 
     def clip(self, name: str) -> Clip:
@@ -127,16 +134,30 @@ class Planner:
         pose_root: Pose,
         character: Character,
     ) -> StrikePlan:
-        """Plan ``order`` at ``target_root_m`` from ``pose_root`` (root (3,), lrot (J, 4))."""
-        chosen = self._choose(order, target_root_m, pose_root, character)
+        """Plan ``order`` at ``target_root_m`` from ``pose_root`` (root (3,), lrot (J, 4)):
+        the search's best clip, or its next while one's strike misses a motion-quality
+        target (``adapt.fallback``). Raises ``fallback.RefusedError`` when none meets them."""
         start_feet = feet.toe_bases(_joint_positions(character.skeleton, pose_root))
-        return self._adapt(order, target_root_m, start_feet, character, chosen)
+        searched_ms = [0.0]
+
+        def attempt(exclude: frozenset[int]) -> fallback.Attempt[StrikePlan]:
+            chosen = self._choose(order, target_root_m, pose_root, character, exclude)
+            searched_ms[0] += chosen.search_ms
+            plan, facts = self._adapt(order, target_root_m, start_feet, character, chosen)
+            values, _ = quality_strike.values(_as_shown(plan.motion), self._roles(character), facts)
+            misses = quality_strike.misses(values, plan.reachable)
+            return fallback.Attempt(chosen.index, chosen.name, plan, misses)
+
+        n_clips = len(query.clips_of(self.db, order))
+        best, rejected = fallback.first_believable(order, n_clips, attempt)
+        return dataclasses.replace(best.result, search_ms=searched_ms[0], rejected=rejected)
 
     def warm_up(self, character: Character, pose_root: Pose) -> None:
         """Run every order once (caches, lazy tables), so the first real order is fast."""
         target = np.array([0.0, 0.88, 0.36]) * character.height_m  # a head in striking range
         for order in ("kick-left", "kick-right", "punch-left", "punch-right"):
-            self.plan(order, target, pose_root, character)
+            with contextlib.suppress(fallback.RefusedError):  # warmed all the same
+                self.plan(order, target, pose_root, character)
 
     def replan(self, plan: StrikePlan, character: Character) -> StrikePlan:
         """The same clip, alignment and target on another character (a switch mid-strike)."""
@@ -144,6 +165,7 @@ class Planner:
         chosen = _Chosen(
             clip,
             plan.clip,
+            -1,
             plan.source_start,
             plan.source_contact,
             0.0,
@@ -151,10 +173,23 @@ class Planner:
             plan.align_translation_m,
         )
         # The new body's feet go where its own proportions put them: the switch cross-fades.
-        return self._adapt(plan.order, plan.target_root_m, None, character, chosen)
+        # The strike is under way: it goes on with its clip, judged or not.
+        return self._adapt(plan.order, plan.target_root_m, None, character, chosen)[0]
+
+    def _roles(self, character: Character) -> Roles:
+        with self._lock:
+            if character.name not in self._role_cache:
+                jm = joint_map.detect(character.skeleton)
+                self._role_cache[character.name] = roles_of(jm)
+            return self._role_cache[character.name]
 
     def _choose(
-        self, order: str, target: NDArray[np.float64], pose_root: Pose, character: Character
+        self,
+        order: str,
+        target: NDArray[np.float64],
+        pose_root: Pose,
+        character: Character,
+        exclude: frozenset[int] = frozenset(),
     ) -> _Chosen:
         t0 = time.perf_counter()
         res = query.search(
@@ -164,12 +199,20 @@ class Planner:
             _posture(pose_root, character),
             character.height_m,
             self.search_config,
+            exclude,
         )
         search_ms = (time.perf_counter() - t0) * 1e3
         shift = np.asarray(res.align_translation_m, dtype=np.float64)
         clip = self.clip(res.clip).moved(res.align_yaw_rad, shift)
         return _Chosen(
-            clip, res.clip, res.start_frame, res.contact_frame, search_ms, res.align_yaw_rad, shift
+            clip,
+            res.clip,
+            res.clip_index,
+            res.start_frame,
+            res.contact_frame,
+            search_ms,
+            res.align_yaw_rad,
+            shift,
         )
 
     def _adapt(
@@ -179,16 +222,13 @@ class Planner:
         start_feet: NDArray[np.float64] | None,
         character: Character,
         chosen: _Chosen,
-    ) -> StrikePlan:
+    ) -> tuple[StrikePlan, quality_strike.Facts]:
+        """The plan, and the facts its motion is judged with (``quality.strike``)."""
         t0 = time.perf_counter()
         clip, start, contact = chosen.clip, chosen.start, chosen.contact
         planted = clip.planted()
         support = pipeline.support_side(order, planted, start, contact, clip.support)
-        _, begin = blend.sync(np.ones((2, 2), bool), 0, planted, support, start, min_hold=1)
-        begin = start if begin < 0 or begin >= contact else begin
-        # The blend from the current pose needs time before contact: start earlier if need be.
-        lead = round(MIN_LEAD_S / clip.frame_time_s)
-        begin = max(0, min(begin, contact - lead))
+        begin = pipeline.strike_begin(planted, support, start, contact, clip.frame_time_s)
         end = pipeline.strike_end(len(clip.gpos_m), begin, contact, clip.frame_time_s)
         rep = rp.encode_clip(clip.gpos_m[begin:end], clip.grot[begin:end], clip.body)
         skel = character.skeleton
@@ -204,6 +244,14 @@ class Planner:
         )
         motion = Motion.from_root(skel, s.lpos_m[:, 0], s.lrot, clip.frame_time_s)
         adapt_ms = (time.perf_counter() - t0) * 1e3
+        first, last = s.window
+        held = np.zeros(len(s.planted), bool)
+        held[first : last + 1] = s.planted[first : last + 1, support]
+        reachable = bool(np.asarray(s.reachable).reshape(-1)[0])
+        facts = quality_strike.Facts(
+            support, held, skel.index(character.strike_joint(order)), contact - begin,
+            np.asarray(target, dtype=np.float64), reachable,
+        )  # fmt: skip
         return StrikePlan(
             order,
             chosen.name,
@@ -212,7 +260,7 @@ class Planner:
             character.strike_joint(order),
             np.asarray(target, dtype=np.float64),
             float(np.asarray(s.residual_m).reshape(-1)[0]),
-            bool(np.asarray(s.reachable).reshape(-1)[0]),
+            reachable,
             chosen.search_ms,
             adapt_ms,
             begin,
@@ -220,7 +268,17 @@ class Planner:
             chosen.yaw_rad,
             chosen.shift_m,
             min(BLEND_IN_S, 0.6 * (contact - begin) * clip.frame_time_s),
-        )
+        ), facts
+
+
+def _as_shown(m: Motion) -> Motion:
+    """A plan's motion with the floor pass every tick gives what is shown (``footing``:
+    no sole under the floor), so it is judged as seen: the built-in kicks' lifting heel
+    dips 1.0-1.1 cm before it, which no viewer sees."""
+    root = m.lpos_m[:, 0]
+    free = np.zeros((len(root), 2), bool)
+    return Motion.from_root(m.skeleton, root, footing.hold(m.skeleton, m.lrot, root, free,
+                                                           m.frame_time_s), m.frame_time_s)
 
 
 def _joint_positions(skel: Skeleton, pose_root: Pose) -> NDArray[np.float64]:

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from sparring.protocol import frame as wire
 from sparring.protocol.messages import ORDERS, Event
+from sparring.server.adapt import fallback
 from sparring.server.behaviour import locomotion, views
 from sparring.server.behaviour.clips import ClipLibrary
 from sparring.server.behaviour.fighter import Fighter, State
@@ -97,6 +98,7 @@ class World:
         self._skeleton_changed: list[int] = []
         self._errors: list[tuple[str, Exception]] = []
         self.plans_failed = 0  # accepted orders refused because planning failed
+        self.strikes_refused = 0  # accepted orders no clip could strike believably
         self._was_lost = True
         self._placed = False
         self._markers: MarkersSample | None = None
@@ -167,6 +169,9 @@ class World:
         return None
 
     def _plan_failed(self, fid: int, pending: _Pending, exc: Exception, now_s: float) -> str:
+        if isinstance(exc, fallback.RefusedError):  # judged, not broken: the order's answer
+            self.strikes_refused += 1
+            return self._drop_pending(fid, pending, f"refused: {exc}", now_s)
         self.plans_failed += 1
         return self._drop_pending(fid, pending, f"planning failed: {_describe(exc)}", now_s)
 
@@ -339,6 +344,7 @@ class World:
                     "adapt_ms": plan.adapt_ms,
                     "reachable": plan.reachable,
                     "latency_ms": (now_s - pending.ordered_s) * 1e3,
+                    "passed_over": [r.clip for r in plan.rejected],
                 },
             )
         )

@@ -282,6 +282,7 @@ def _health(server: Server, window_s: float) -> dict[str, Any]:
         "ticks": server.ticks,
         "tick_errors": server.tick_failures.total,
         "plans_failed": server.world.plans_failed,
+        "strikes_refused": server.world.strikes_refused,  # no clip met the quality targets
         "rate_hz": server.cfg.rate_hz,
         **_costs("tick_late", np.array(server.lateness_s)[-n:]),  # how late each tick started
         **_costs("tick_cost", np.array(server.tick_cost_s)[-n:]),

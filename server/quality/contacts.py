@@ -104,3 +104,14 @@ def detect(
     count = ids.max(axis=0, initial=0)
     real = np.arange(travel.shape[1])[None, :] < count[:, None]  # the runs each foot had
     return Contacts(ids > 0, travel.max(axis=1, initial=0.0), count, travel[real])
+
+
+def held_skating_m(points_m: Array, held: NDArray[np.bool_]) -> float:
+    """The worst horizontal travel of one foot over the runs it is ``held`` ``(F,)`` in,
+    each frame's step that of its stiller point (``points_m`` ``(F, K, 3)``: heel, ball),
+    as ``detect`` measures a contact: a step the capture takes between two holds is no
+    slide, a pivot on the ball or heel is none either."""
+    step = steps_m(points_m).min(axis=-1)
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], held.astype(np.int8), [0]))))
+    runs = [step[a : b - 1].sum() for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    return float(max(runs, default=0.0))

@@ -37,6 +37,7 @@ same direction for the query, the box rule and every clip.
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass
 
 import numpy as np
@@ -275,11 +276,19 @@ def _group_bounds(
     return gids[ranked], np.minimum.accumulate(lb[ranked][::-1])[::-1]
 
 
-def _links(db: Database, best: _Best, c_r: F64, cfg: SearchConfig, box: bool) -> I64:
-    """Index rows of the best pose's ``similar`` links that pass the box rule (``box``)."""
+def _allowed(db: Database, rows: I64, exclude: I64) -> I64:
+    """``rows`` (index rows) whose clip is not in ``exclude`` (clip indices)."""
+    return rows[~np.isin(db.index.clip[rows], exclude)] if len(exclude) else rows
+
+
+def _links(
+    db: Database, best: _Best, c_r: F64, cfg: SearchConfig, box: bool, exclude: I64
+) -> I64:
+    """Index rows of the best pose's ``similar`` links that pass the box rule (``box``)
+    and whose clip is not excluded."""
     ix = db.index
     links = db.similar[int(ix.pose[best.row])]
-    rows = ix.row_of_pose[links[links >= 0]]
+    rows = _allowed(db, ix.row_of_pose[links[links >= 0]], exclude)
     rows = rows[rows >= 0]
     if box:
         rows = rows[_in_box(ix.box[rows], c_r, cfg.box_margin_m)]
@@ -290,17 +299,23 @@ def _links(db: Database, best: _Best, c_r: F64, cfg: SearchConfig, box: bool) ->
 LINK_HOPS = 3
 
 
-def _follow_links(db: Database, q: F64, c_r: F64, cfg: SearchConfig, w: _Walk, box: bool) -> None:
+def _follow_links(
+    db: Database, q: F64, c_r: F64, cfg: SearchConfig, w: _Walk, box: bool, exclude: I64
+) -> None:
     """Figure 6's shortcut: from the best leaf to its similar poses, while that improves."""
     for _ in range(LINK_HOPS):
         before = w.best.row
-        w.best = _evaluate(db, q, c_r, _links(db, w.best, c_r, cfg, box), cfg, w.best)
+        links = _links(db, w.best, c_r, cfg, box, exclude)
+        w.best = _evaluate(db, q, c_r, links, cfg, w.best)
         if w.best.row == before:
             return
 
 
-def _walk(db: Database, q: F64, order: int, c_r: F64, cfg: SearchConfig, box: bool) -> _Walk:
-    """Figure 5 with the exact group bound (module docstring); ``box``: apply the box rule.
+def _walk(
+    db: Database, q: F64, order: int, c_r: F64, cfg: SearchConfig, box: bool, exclude: I64
+) -> _Walk:
+    """Figure 5 with the exact group bound (module docstring); ``box``: apply the box rule;
+    ``exclude``: clip indices left out (a group's bound holds for any subset of it).
 
     Groups go in batches (the first of ``min_candidates`` rows, then growing within the
     budget). When the budget or ``max_clusters`` ends the walk before the bound does, the
@@ -312,7 +327,7 @@ def _walk(db: Database, q: F64, order: int, c_r: F64, cfg: SearchConfig, box: bo
     span = ix.order_rows(order)
     if span.stop - span.start <= cfg.min_candidates:
         # the first batch would hold every group: bounding them costs more than it saves
-        rows = np.arange(span.start, span.stop)
+        rows = _allowed(db, np.arange(span.start, span.stop), exclude)
         w.seen = len(rows)
         if box:
             rows = rows[_in_box6(ix.box6[rows], c_r, cfg.box_margin_m)]
@@ -325,12 +340,12 @@ def _walk(db: Database, q: F64, order: int, c_r: F64, cfg: SearchConfig, box: bo
     while i < len(gids) and lb[i] < w.best.cost:
         if w.best.row >= 0 and (w.evaluated >= cfg.max_poses or i >= cfg.max_clusters):
             w.exact = False
-            _follow_links(db, q, c_r, cfg, w, box)
+            _follow_links(db, q, c_r, cfg, w, box, exclude)
             break
         done = sizes[i - 1] if i else 0
         j = max(i + 1, int(np.searchsorted(sizes, done + batch)))
         j = min(j, int(np.searchsorted(lb, w.best.cost)))  # all later bounds past the best
-        rows = _ranges(ix.group_ptr, gids[i:j])
+        rows = _allowed(db, _ranges(ix.group_ptr, gids[i:j]), exclude)
         w.seen += len(rows)
         if box:
             n = len(rows)
@@ -347,9 +362,22 @@ def _walk(db: Database, q: F64, order: int, c_r: F64, cfg: SearchConfig, box: bo
     return w
 
 
+def clips_of(db: Database, order: str) -> I64:
+    """The clip indices that serve ``order``, ascending."""
+    return np.unique(db.pose_clip[db.order_poses[parse_order(order)]]).astype(np.int64)
+
+
+def _excluded(db: Database, order: str, exclude: Collection[int]) -> I64:
+    out = np.asarray(sorted(exclude), dtype=np.int64)
+    if not len(np.setdiff1d(clips_of(db, order), out)):
+        raise ValueError(f"every clip for {order} is excluded ({len(out)} clips)")
+    return out
+
+
 def search(
     db: Database, order: str, target_m: NDArray[np.floating], posture: NDArray[np.floating],
     character_height_m: float, config: SearchConfig = SearchConfig(),  # noqa: B008 - frozen
+    exclude: Collection[int] = (),
 ) -> SearchResult:  # fmt: skip
     """The clustered search.
 
@@ -358,33 +386,39 @@ def search(
         target_m: ``(3,)`` target c in the fighter's root frame, metres.
         posture: ``(P, 3)`` current posture q_r (``features.posture`` of the character).
         character_height_m: size_c of eq. 1.
+        exclude: clip indices not to choose (the next best clip: a fallback when the
+            best one's adaptation would not be believable). ValueError if that leaves
+            none for ``order``.
     """
     o = parse_order(order)
     q = _check(posture, db, o)
     c_r = scale_target(target_m, db.actor_height_m, character_height_m)
+    skip = _excluded(db, order, exclude)
     with one_blas_thread:
-        w = _walk(db, q, o, c_r, config, box=True)
+        w = _walk(db, q, o, c_r, config, True, skip)
         # no budget cut applies before a first eligible pose: an empty walk is exact
         reachable = w.best.row >= 0
         if not reachable:
-            w = _walk(db, q, o, c_r, config, box=False)
+            w = _walk(db, q, o, c_r, config, False, skip)
         return _result(db, w.best, c_r, reachable, w.seen, w.pruned, w.exact)
 
 
 def search_exhaustive(
     db: Database, order: str, target_m: NDArray[np.floating], posture: NDArray[np.floating],
     character_height_m: float, config: SearchConfig = SearchConfig(),  # noqa: B008 - frozen
-    prune: bool = True,
+    prune: bool = True, exclude: Collection[int] = (),
 ) -> SearchResult:  # fmt: skip
-    """The reference: same cost and eligibility over every pose (``prune``: exact early stop)."""
+    """The reference: same cost and eligibility over every pose (``prune``: exact early
+    stop; ``exclude`` as for ``search``)."""
     o = parse_order(order)
     q = _check(posture, db, o)
     c_r = scale_target(target_m, db.actor_height_m, character_height_m)
     ix = db.index
-    span = ix.order_rows(o)
-    ok = np.flatnonzero(_in_box6(ix.box6[span], c_r, config.box_margin_m)) + span.start
+    span = _allowed(db, np.arange(ix.order_rows(o).start, ix.order_rows(o).stop),
+                    _excluded(db, order, exclude))  # fmt: skip
+    ok = span[_in_box6(ix.box6[span], c_r, config.box_margin_m)]
     reachable = bool(len(ok))
     with one_blas_thread:
         best = _evaluate(db, q, c_r, ok if reachable else span, config, _Best(), prune)
-    n = span.stop - span.start
+    n = len(span)
     return _result(db, best, c_r, reachable, n, n - len(ok))

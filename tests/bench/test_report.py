@@ -69,6 +69,11 @@ def test_raw_json_holds_the_figures_the_report_shows(out: Path) -> None:
     quality = json.loads((out / "quality.json").read_text(encoding="utf-8"))["result"]
     library = quality["library"]
     assert library["strikes"] == 12 and not any(library["missing"].values())  # kid x 4 x 3
+    assert library["refused"] == [] and not any(library["first_missing"].values())
+    # Bandai's one right kick flips the kid's elbow on the head-high target: refused, said
+    assert any(r["order"] == "kick-right" and "kick_normal_001 misses flips" in r["refused"]
+               for r in quality["bandai"]["refused"]), quality["bandai"]["refused"]
+    assert not any(quality["bandai"]["missing"].values())  # what is played meets them all
     # the floor: the naive retarget (the actor's root path) floats the kid 15 cm up (sinks
     # the giant) where the adaptation stands on it
     stands = library["characters"]["kid"]["lowest_joint_m"]

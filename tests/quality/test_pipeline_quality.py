@@ -4,7 +4,9 @@ Every character x every order x a grid of comfortable targets, for the built-in
 library and databases built (once per session, with `sparring db build`) from
 ../shared/mocap/accad-male2 and ../shared/mocap/bandai-namco-1 (``--mirror``: Bandai's
 only kick is a right one). Each strike is written as BVH text and measured from that
-text alone (``sparring.server.quality``).
+text alone (``sparring.server.quality``). A strike whose best clip misses a target is
+played from the next (``adapt.fallback``) or refused with its reasons, as the issue
+asks: the targets hold on every strike played, and the refusals are counted apart.
 
 A target a database misses today is a strict xfail naming the measured figure, so it
 turns into a failing "XPASS" (and must become a plain test) the day a fix meets it.
@@ -23,7 +25,7 @@ import pytest
 from sparring.bench.quality import targets
 from sparring.server import cli
 from sparring.server.adapt import commands as adapt_commands
-from sparring.server.adapt import offline
+from sparring.server.adapt import fallback, offline
 from sparring.server.motion import characters
 from sparring.server.quality import targets as quality_targets
 from sparring.server.search.database import Database
@@ -48,12 +50,15 @@ HIT_MAX_M = 0.01
 
 @dataclass(frozen=True)
 class Row:
-    """One produced strike and its figures (``adapt.commands.strike_quality``: from the
-    BVH text alone; ``hit_m`` inf for an unreachable target)."""
+    """One strike and its figures (``adapt.commands.strike_quality``: from the BVH text
+    alone; ``hit_m`` inf for an unreachable target), the clips the fallback passed over
+    for it, or (``refused``) why no clip was played and no figures."""
 
     case: str
     clip: str
     values: dict[str, float]
+    rejected: tuple[fallback.Rejected, ...] = ()
+    refused: str = ""
 
 
 @pytest.fixture(scope="session")
@@ -69,16 +74,20 @@ def databases(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 
 def _row(db: Database, load: Loader, ch: characters.Character, order: str, t: np.ndarray) -> Row:
-    res, out, _ = adapt_commands.strike(db, order, t, ch, load)
-    values, _ = adapt_commands.strike_quality(out, order, t, ch)
-    return Row(f"{ch.name} {order} {np.round(t, 2).tolist()}", res.clip, values)
+    case = f"{ch.name} {order} {np.round(t, 2).tolist()}"
+    try:
+        made = adapt_commands.strike(db, order, t, ch, load)
+    except fallback.RefusedError as refused:
+        return Row(case, "", {}, refused.rejected, str(refused))
+    return Row(case, made.search.clip, made.values, made.rejected)
 
 
 _ROWS: dict[str, list[Row]] = {}
 
 
-def rows(name: str, databases: dict[str, Path]) -> list[Row]:
-    """Every strike of the grid on database ``name`` (computed once per session)."""
+def every_row(name: str, databases: dict[str, Path]) -> list[Row]:
+    """Every strike of the grid on database ``name``, refused or played (computed once
+    per session)."""
     if name not in _ROWS:
         path = databases.get(name)
         db, load = adapt_commands.database(None if path is None else str(path), None)
@@ -88,6 +97,11 @@ def rows(name: str, databases: dict[str, Path]) -> list[Row]:
             for t in targets(order, ch.height_m)
         ]
     return _ROWS[name]
+
+
+def rows(name: str, databases: dict[str, Path]) -> list[Row]:
+    """The strikes of the grid on database ``name`` that are played."""
+    return [r for r in every_row(name, databases) if not r.refused]
 
 
 @dataclass(frozen=True)
@@ -124,19 +138,21 @@ TARGETS = {
     "hit": Target("hit_m", HIT_MAX_M, False),
 }
 
-#: (database, target) pairs missed today: the worst figure measured (at the commit that
-#: wrote them; strikes missing / strikes in the grid) and where it comes from. The library
-#: meets every target since the blends hold the planted feet (adapt.footing); the root
-#: speed is met everywhere since the solver paces the trunk and pelvis turn over the strike.
-FAILING: dict[tuple[str, str], str] = {
-    ("accad", "contact_skating"): "2.3 cm, giant kick-left Male2_G1_SidekickLeadingLeft, 7/72: "
-    "the slow end of the capture's skip on the support foot, before the plant",
-    ("accad", "flips"): "5 elbow flips, giant punch-left Male2_E7_UppercutLeft, 21/72",
-    ("bandai", "support_skating"): "1.8 cm, lanky punch-left punch_normal_001, 3/72: the "
-    "support foot shuffles under the pinned plant during the punch",
-    ("bandai", "flips"): "4 elbow flips, kid punch-right punch_normal_002, 26/72: the "
-    "capture's arm turns its elbow over as it straightens (a corkscrew punch), which a "
-    "character whose arm stays bent shows as an elbow turning round",
+#: (database, target) pairs a played strike misses today (strict xfails: the worst figure
+#: and where it comes from). None since the fallback (adapt.fallback): the search's first
+#: choices still miss (accad: 7/72 contact skating, 21/72 flips; Bandai: 3/72 support
+#: skating, 26/72 flips, at 46c8203), and `make bench` counts them; those strikes are now
+#: played from the next clip or refused (``test_refusals``).
+FAILING: dict[tuple[str, str], str] = {}
+
+#: Databases some strikes of the grid are refused on today, and why.
+REFUSING: dict[str, str] = {
+    "bandai": "8/72: the head-high kick-right on every character (Bandai's one right kick, "
+    "kick_normal_001, is a roundhouse sweeping through on a straight leg: d(t) takes it out "
+    "of reach, then folds the knee from straight to 120-145 degrees in 2-3 frames at contact, "
+    "its kicking knee turning round; its mirror is a left kick) and two lanky punch-lefts "
+    "(punch_normal_001's support foot shuffles 1.2-1.8 cm under the plant, its mirrored "
+    "twin flips an elbow)",
 }
 
 
@@ -162,3 +178,38 @@ def test_the_products_bounds_are_the_issues() -> None:
     """``sparring strike`` and ``make bench`` judge by ``quality.targets.BOUNDS``: the same
     figures and bounds as asserted here, so neither can drift from issue 11's numbers."""
     assert {t.figure: (t.bound, t.at_least) for t in TARGETS.values()} == quality_targets.BOUNDS
+
+
+@pytest.mark.parametrize(
+    "db",
+    [pytest.param(d, marks=[pytest.mark.xfail(strict=True, reason=REFUSING[d])] if d in REFUSING
+                  else [], id=d) for d in ("library", "accad", "bandai")],
+)  # fmt: skip
+def test_no_strike_of_the_grid_is_refused(db: str, databases: dict[str, Path]) -> None:
+    refused = [r for r in every_row(db, databases) if r.refused]
+    assert not refused, f"{len(refused)} refused, e.g. {refused[0].case}: {refused[0].refused}"
+
+
+@pytest.mark.parametrize("db", ["library", "accad", "bandai"])
+def test_a_refusal_names_every_clip_tried_and_what_it_missed(
+    db: str, databases: dict[str, Path]
+) -> None:
+    for r in every_row(db, databases):
+        if r.refused:
+            assert r.rejected and not r.clip
+        for rej in r.rejected:
+            assert rej.clip != r.clip and rej.misses
+            assert all(m.split(" ")[0] in quality_targets.BOUNDS for m in rej.misses)
+            if r.refused:
+                assert rej.clip in r.refused and all(m in r.refused for m in rej.misses)
+
+
+def test_the_fallback_plays_the_next_clip_where_the_first_misses(
+    databases: dict[str, Path],
+) -> None:
+    """On ACCAD's capture the search's first choice misses a target for some strikes of
+    the grid (a sidekick's knee, an uppercut's elbow): the next clip is played instead,
+    and meets every target (``test_every_strike_meets_the_quality_target``)."""
+    fell_back = [r for r in rows("accad", databases) if r.rejected]
+    assert len(fell_back) >= 10
+    assert {rej.clip for r in fell_back for rej in r.rejected} >= {"Male2_G1_SidekickLeadingLeft"}

@@ -57,6 +57,31 @@ def test_unbudgeted_walk_is_exact_and_proven(db3: Database) -> None:
         assert c.cost == pytest.approx(e.cost, rel=1e-4, abs=1e-6)
 
 
+def test_an_excluded_clip_is_never_chosen_and_the_walk_stays_exact(db3: Database) -> None:
+    """The fallback's search (``exclude``): the best of the other clips, as the
+    exhaustive reference finds it with the same clips left out."""
+    for q in bench_search.make_queries(db3, 30, H, seed=8):
+        first = query.search(db3, q.order, q.target_m, q.posture, H, WALK)
+        skip = {first.clip_index}
+        c = query.search(db3, q.order, q.target_m, q.posture, H, WALK, exclude=skip)
+        e = query.search_exhaustive(db3, q.order, q.target_m, q.posture, H, exclude=skip)
+        assert c.clip_index != first.clip_index and c.clip_index == e.clip_index
+        assert c.cost == pytest.approx(e.cost, rel=1e-4, abs=1e-6) and c.proven
+        if c.reachable == first.reachable:  # else the box rule no longer narrows the field
+            assert c.cost >= first.cost - 1e-9
+
+
+def test_excluding_every_clip_of_an_order_is_one_clear_error(db3: Database) -> None:
+    q = bench_search.make_queries(db3, 1, H, seed=9)[0]
+    every = set(query.clips_of(db3, q.order).tolist())
+    others = set(range(len(db3.clips))) - every
+    r = query.search(db3, q.order, q.target_m, q.posture, H, exclude=others)  # other orders'
+    assert r.clip_index in every
+    for fn in (query.search, query.search_exhaustive):
+        with pytest.raises(ValueError, match=f"every clip for {q.order} is excluded"):
+            fn(db3, q.order, q.target_m, q.posture, H, exclude=every)
+
+
 def test_a_cut_walk_says_so(db3: Database) -> None:
     cut = SearchConfig(min_candidates=16, max_poses=16)
     results = [
