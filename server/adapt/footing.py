@@ -129,6 +129,17 @@ class _Foot:
         )
         self.left, self.spot, self.landing = self.spot, None, None
 
+    def hand_over(self, at: Pose, free: Pose, now_s: float) -> None:
+        """Cut a settling step short where it has the foot (``at``): the clip now moves
+        the foot itself (a strike or a step began on it), so the foot goes on from there
+        and the gap to the clip's foot (``free``) decays as a release's. Finishing the
+        step instead froze a kicking foot in the air at the step's landing, then whipped
+        it to the kick (17.8 m/s)."""
+        rot = quat.mul(at[1], quat.inv(free[1]))
+        self.offset, self.moved_s, self.settling = (at[0] - free[0], rot), now_s, False
+        self.release_s = max(RELEASE_S, float(np.linalg.norm(self.offset[0][[0, 2]])) / RELEASE_M_S)
+        self.left, self.spot, self.landing = None, None, None
+
     def target(self, free: Pose, now_s: float) -> Pose:
         """Ball and foot rotation this tick, given where the clip has them (``free``)."""
         if self.offset is None:
@@ -225,6 +236,9 @@ class Footing:
     ) -> bool:
         """One foot's state this tick; True while it is held or on its way somewhere."""
         if f.settling:
+            if not planted and not settle:  # the clip lifts it: no longer the guard's step
+                f.hand_over(f.target(free, now_s), free, now_s)
+                return True
             if now_s - f.moved_s < SETTLE_S:
                 return True
             f.plant(f.landing or free, now_s)

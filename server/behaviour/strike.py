@@ -25,7 +25,7 @@ from sparring.server.adapt import body as bd
 from sparring.server.adapt import fallback, feet, footing, pipeline
 from sparring.server.adapt import representation as rp
 from sparring.server.adapt.offline import Clip
-from sparring.server.behaviour import captured
+from sparring.server.behaviour import captured, shown
 from sparring.server.config import Config
 from sparring.server.motion import joint_map, kinematics
 from sparring.server.motion.characters import Character
@@ -137,14 +137,21 @@ class Planner:
         """Plan ``order`` at ``target_root_m`` from ``pose_root`` (root (3,), lrot (J, 4)):
         the search's best clip, or its next while one's strike misses a motion-quality
         target (``adapt.fallback``). Raises ``fallback.RefusedError`` when none meets them."""
-        start_feet = feet.toe_bases(_joint_positions(character.skeleton, pose_root))
+        start_m = _joint_positions(character.skeleton, pose_root)
+        start_feet = feet.toe_bases(start_m)
         searched_ms = [0.0]
 
         def attempt(exclude: frozenset[int]) -> fallback.Attempt[StrikePlan]:
             chosen = self._choose(order, target_root_m, pose_root, character, exclude)
             searched_ms[0] += chosen.search_ms
             plan, facts = self._adapt(order, target_root_m, start_feet, character, chosen)
-            values, _ = quality_strike.values(_as_shown(plan.motion), self._roles(character), facts)
+            m = plan.motion
+            fade_s = shown.blend_in_s(
+                start_m, shown.first_positions(m), plan.contact_frame * m.frame_time_s
+            )
+            plan = dataclasses.replace(plan, blend_in_s=fade_s)
+            seen = shown.on_feet(shown.faded(m, pose_root, fade_s), footing.contacts(m))
+            values, _ = quality_strike.values(seen, self._roles(character), facts)
             misses = quality_strike.misses(values, plan.reachable)
             return fallback.Attempt(chosen.index, chosen.name, plan, misses)
 
@@ -269,16 +276,6 @@ class Planner:
             chosen.shift_m,
             min(BLEND_IN_S, 0.6 * (contact - begin) * clip.frame_time_s),
         ), facts
-
-
-def _as_shown(m: Motion) -> Motion:
-    """A plan's motion with the floor pass every tick gives what is shown (``footing``:
-    no sole under the floor), so it is judged as seen: the built-in kicks' lifting heel
-    dips 1.0-1.1 cm before it, which no viewer sees."""
-    root = m.lpos_m[:, 0]
-    free = np.zeros((len(root), 2), bool)
-    return Motion.from_root(m.skeleton, root, footing.hold(m.skeleton, m.lrot, root, free,
-                                                           m.frame_time_s), m.frame_time_s)
 
 
 def _joint_positions(skel: Skeleton, pose_root: Pose) -> NDArray[np.float64]:

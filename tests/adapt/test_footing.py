@@ -75,6 +75,34 @@ def test_out_of_stance_in_the_guard_takes_a_lifted_step() -> None:
     assert np.all(lift > 0.5 * footing.SETTLE_LIFT_M)  # each foot stepped, not slid
 
 
+def test_a_strike_lifting_a_foot_mid_settle_takes_it_over_without_a_freeze() -> None:
+    """A settling step cut short: the clip (a kick, no longer the guard) lifts the foot,
+    which goes on from where the step had it to the clip's foot, every tick. Finishing
+    the step first held a kicking foot at the step's landing for 3 ticks, then whipped it
+    to the kick at 17.8 m/s."""
+    f, k = footing.Footing(), 1
+    f.apply(SKEL, _pose(0.0), np.array([True, True]), 0.0, True)
+    while not any(foot.settling for foot in f._feet):  # the guard now stands 10 cm aside
+        f.apply(SKEL, _pose(0.1), np.array([True, True]), k * DT, True)
+        k += 1
+    side = next(i for i, foot in enumerate(f._feet) if foot.settling)
+    for _ in range(round(0.5 * footing.SETTLE_S / DT)):  # half way through the step
+        prev = _balls(f.apply(SKEL, _pose(0.1), np.array([True, True]), k * DT, True))
+        k += 1
+    planted = np.array([True, True])
+    planted[side] = False
+    moves, gaps = [], []
+    for j in range(1, 16):  # the kick's clip lifts the foot 1.5 cm a tick, body and all
+        clip = _pose(0.1, 0.015 * j)
+        now = _balls(f.apply(SKEL, clip, planted, k * DT, False))
+        moves.append(float(np.linalg.norm(now[side] - prev[side])))
+        gaps.append(float(np.linalg.norm(now[side] - _balls(clip)[side])))
+        prev, k = now, k + 1
+    assert not f._feet[side].settling
+    assert min(moves) > 0.005 and max(moves) < 0.03  # it moves every tick, never whips
+    assert gaps[-1] < 1e-6 and np.all(np.diff(gaps) <= 1e-9)  # onto the clip, ever nearer
+
+
 def test_a_release_with_a_known_swing_lasts_most_of_it() -> None:
     """A foot leaving a spot 4 cm off the clip's, the clip planting it again in 0.5 s: the
     offset fades over ``RELEASE_SHARE`` of the swing, not in 0.1 s."""

@@ -1,0 +1,69 @@
+"""A strike plan as the world will show it: faded in from the pose shown, on the floor.
+
+The planner judges a plan against issue 11's motion-quality targets before it is played
+(``adapt.fallback``); what a viewer sees is not the plan's motion alone. The fighter fades
+into it from the last pose shown (``Fighter._fade_from_last``: the offset of that pose
+from the plan's first fades out by a smoothstep over ``StrikePlan.blend_in_s``), and
+every tick's footing holds the planted feet and keeps the soles above the floor.
+``faded`` and ``on_feet`` apply the same two steps to a plan's whole motion, so the
+judge sees what will be played.
+
+How long the fade lasts (``blend_in_s``): long enough that the fade adds at most about
+``FADE_M_S`` times the smoothstep's 1.5 peak slope to any joint's speed, at least
+``MIN_S`` and at most ``LEAD_SHARE`` of the time to contact (the fade is over before the
+hit). A fixed 0.15 s swung a giant's fist from its guard at the chin to the roundhouse's
+arm-down start, 0.9 m, at 16 m/s.
+
+Frames: the plan's (the fighter's root frame when the strike starts); the start pose is
+in the same frame. Pure arrays; no clock.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sparring.server.adapt import footing
+from sparring.server.motion import kinematics, quat, sampling
+from sparring.server.motion.motion import Motion
+
+Array = NDArray[np.float64]
+MIN_S = 0.15
+FADE_M_S = 3.0
+LEAD_SHARE = 0.6
+
+
+def blend_in_s(start_m: Array, first_m: Array, lead_s: float) -> float:
+    """The fade's length, seconds: ``start_m`` ``(J, 3)`` the joints shown when the strike
+    starts, ``first_m`` ``(J, 3)`` the plan's first frame, ``lead_s`` the time to contact."""
+    gap_m = float(np.linalg.norm(start_m - first_m, axis=-1).max(initial=0.0))
+    return min(max(MIN_S, gap_m / FADE_M_S), LEAD_SHARE * lead_s)
+
+
+def faded(m: Motion, start: sampling.Pose, blend_s: float) -> Motion:
+    """``m`` faded in from ``start`` (root ``(3,)`` m, ``lrot`` ``(J, 4)``) over
+    ``blend_s``, as the fighter does: root offset added, rotations pre-multiplied per
+    joint, both fading by a smoothstep."""
+    n, j = m.lrot.shape[:2]
+    t_s = np.arange(n, dtype=np.float64) * m.frame_time_s
+    w = sampling.smoothstep(t_s / max(blend_s, 1e-9))
+    delta = np.broadcast_to(quat.mul(start[1], quat.inv(m.lrot[0])), (n, j, 4))
+    ease = quat.slerp(delta, quat.identity((n, j)), np.broadcast_to(w[:, None], (n, j)))
+    lrot = quat.normalize(quat.mul(ease, m.lrot))
+    root = m.lpos_m[:, 0] + (1.0 - w)[:, None] * (start[0] - m.lpos_m[0, 0])
+    return Motion.from_root(m.skeleton, root, lrot, m.frame_time_s)
+
+
+def on_feet(m: Motion, planted: NDArray[np.bool_]) -> Motion:
+    """``m`` with the footing every tick gives what is shown: the feet held where
+    ``planted`` ``(F, 2)`` (the plan's own contacts, ``footing.contacts``, as the fighter
+    takes them) and no sole under the floor (the built-in kicks' lifting heel dips
+    1.0-1.1 cm before it)."""
+    root = m.lpos_m[:, 0]
+    lrot = footing.hold(m.skeleton, m.lrot, root, planted, m.frame_time_s)
+    return Motion.from_root(m.skeleton, root, lrot, m.frame_time_s)
+
+
+def first_positions(m: Motion) -> Array:
+    """``(J, 3)`` the joints of ``m``'s first frame, metres."""
+    return kinematics.pose_positions(m.skeleton, m.lpos_m[0, 0], m.lrot[0])
