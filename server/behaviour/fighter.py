@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sparring.server.adapt import footing
-from sparring.server.behaviour import locomotion, stepping
+from sparring.server.behaviour import fading, locomotion, stepping
 from sparring.server.behaviour.clips import (
     ClipLibrary,
     anchored,
@@ -79,10 +79,9 @@ class Fighter:
         self.state = State.GUARD
         self._cache: dict[tuple[str, str], Motion] = {}
         self._stance: dict[str, NDArray[np.float64]] = {}  # per character: stance_offset
-        #: (pose faded from, start s, length s, the clip pose it is an offset from: None
-        #: until the fade's first tick takes the clip's pose then)
-        self._fade: tuple[sampling.Pose, float, float, sampling.Pose | None] | None = None
+        self._fade: fading.Fade | None = None  # from the last pose shown into the clip
         self._last_pose: sampling.Pose | None = None
+        self._upper: tuple[str, NDArray[np.bool_]] | None = None  # a character's upper body
         self._shown: tuple[float, sampling.Pose] | None = None  # the pose of the last now_s
         self.footing = footing.Footing()
         self._lead = locomotion.HeadLead()  # how fast the user walks, for the steps
@@ -107,13 +106,15 @@ class Fighter:
         self, name: str, now_s: float, yaw1: float, *, fade: bool = True, kind: str | None = None
     ) -> Playing:
         kind = kind or ("guard" if name == "guard" else "step")
-        if fade:
-            self._fade_from_last(now_s, DEFENCE_FADE_S if kind == "defence" else FADE_S)
+        if fade:  # a step's or the guard's arms take as long as their gap needs
+            defence = kind == "defence"
+            self._fade_from_last(now_s, DEFENCE_FADE_S if defence else FADE_S, arms=not defence)
         return Playing(kind, self.clip_motion(name), now_s, self.root_m.copy(), self.yaw_rad, yaw1)
 
     def _fade_from_last(
-        self, now_s: float, duration_s: float, base: sampling.Pose | None = None
-    ) -> None:
+        self, now_s: float, duration_s: float, base: sampling.Pose | None = None,
+        arms: bool = False,
+    ) -> None:  # fmt: skip
         """Fade from the last pose shown into the playing clip: the offset between the two
         (from ``base``, the new clip's first pose; by default its pose at the first tick)
         fades out while the clip plays on, as an inertialisation does. A cross-fade
@@ -123,7 +124,7 @@ class Fighter:
         0.53-0.88 -> 0.17-0.64 cm, worst 1.36 -> 0.71 cm)."""
         self._shown = None
         if self._last_pose is not None:
-            self._fade = (self._last_pose, now_s, duration_s, base)
+            self._fade = fading.Fade(self._last_pose, now_s, duration_s, base, arms)
 
     # -- behaviour ---------------------------------------------------------------
 
@@ -539,13 +540,11 @@ class Fighter:
         """The playing clip's pose now, cross-faded from the last one shown."""
         pose = self._unfaded_pose(now_s)
         if self._fade is not None:
-            start, t0, dur, base = self._fade
-            if base is None:  # the new clip's pose as the fade begins
-                base = pose
-                self._fade = (start, t0, dur, base)
-            w = float(sampling.smoothstep((now_s - t0) / dur))
-            pose = _offset(pose, start, base, w)
-            if w >= 1.0:
+            skel = self.character.skeleton
+            if self._upper is None or self._upper[0] != self.character.name:
+                self._upper = (self.character.name, upper_body(skel))
+            pose, done = self._fade.apply(pose, now_s, skel, self._upper[1])
+            if done:
                 self._fade = None
         return pose
 
@@ -561,13 +560,3 @@ class Fighter:
         )
         world[1] = root[1]
         return world, lrot
-
-
-def _offset(
-    pose: sampling.Pose, start: sampling.Pose, base: sampling.Pose, w: float
-) -> sampling.Pose:
-    """``pose`` plus the offset of ``start`` from ``base``, that offset faded by ``w`` (0: all
-    of it, 1: none): root added, rotations pre-multiplied per joint."""
-    delta = quat.mul(start[1], quat.inv(base[1]))
-    lrot = quat.mul(sampling.slerp_pose(delta, quat.identity(delta.shape[:-1]), w), pose[1])
-    return pose[0] + (1.0 - w) * (start[0] - base[0]), quat.normalize(lrot)

@@ -4,9 +4,9 @@ The planner judges a plan against issue 11's motion-quality targets before it is
 (``adapt.fallback``); what a viewer sees is not the plan's motion alone. The fighter fades
 into it from the last pose shown (``Fighter._fade_from_last``: the offset of that pose
 from the plan's first fades out by a smoothstep over ``StrikePlan.blend_in_s``), and
-every tick's footing holds the planted feet and keeps the soles above the floor.
-``faded`` and ``on_feet`` apply the same two steps to a plan's whole motion, so the
-judge sees what will be played.
+every tick's footing holds the planted feet and keeps the soles above the floor, at the
+tick rate. ``faded``, ``at_rate`` and ``on_feet`` apply the same steps to a plan's whole
+motion, so the judge sees what will be played.
 
 How long the fade lasts (``blend_in_s``): long enough that the fade adds at most about
 ``FADE_M_S`` times the smoothstep's 1.5 peak slope to any joint's speed, at least
@@ -62,6 +62,20 @@ def on_feet(m: Motion, planted: NDArray[np.bool_]) -> Motion:
     root = m.lpos_m[:, 0]
     lrot = footing.hold(m.skeleton, m.lrot, root, planted, m.frame_time_s)
     return Motion.from_root(m.skeleton, root, lrot, m.frame_time_s)
+
+
+def at_rate(m: Motion, rate_hz: float) -> tuple[Motion, NDArray[np.int64]]:
+    """``m`` sampled every tick at ``rate_hz`` as the fighter plays it (``sampling.at_time``:
+    interpolated between frames), and each tick's nearest frame of ``m``. Speeds measured
+    on the ticks are what a viewer sees: central differences over a 30 Hz clip's frames
+    average two frames' motion, and put a built-in kick's knee at 12.2 m/s where the
+    ticks showed it at 16.3."""
+    n = int(np.floor(m.duration_s * rate_hz + 1e-9)) + 1
+    t_s = np.arange(n) / rate_hz
+    poses = [sampling.at_time(m, float(t)) for t in t_s]
+    root, lrot = np.array([p[0] for p in poses]), np.array([p[1] for p in poses])
+    near = np.minimum(np.round(t_s / m.frame_time_s).astype(np.int64), m.n_frames - 1)
+    return Motion.from_root(m.skeleton, root, lrot, 1.0 / rate_hz), near
 
 
 def first_positions(m: Motion) -> Array:

@@ -89,13 +89,16 @@ class Planner:
         load_clip: Callable[[str], Clip],
         search: query.SearchConfig | None = None,
         load_motion: Callable[[str], Motion] | None = None,
+        tick_hz: float = 60.0,
     ) -> None:
         """``load_clip``: a database clip by name (with its annotated support foot);
-        ``load_motion``: its capture as read (None: no captured defences are played)."""
+        ``load_motion``: its capture as read (None: no captured defences are played);
+        ``tick_hz``: the world's tick rate, at which a plan is judged as it will be seen."""
         self.db = db
         self._load_clip = load_clip
         self._load_motion = load_motion
         self.search_config = search or query.SearchConfig()
+        self.tick_hz = tick_hz
         self._clips: dict[str, Clip] = {}
         self._bodies: dict[str, bd.Body] = {}
         self._defences: dict[str, tuple[captured.CapturedDefence, ...]] = {}
@@ -145,19 +148,31 @@ class Planner:
             chosen = self._choose(order, target_root_m, pose_root, character, exclude)
             searched_ms[0] += chosen.search_ms
             plan, facts = self._adapt(order, target_root_m, start_feet, character, chosen)
-            m = plan.motion
-            fade_s = shown.blend_in_s(
-                start_m, shown.first_positions(m), plan.contact_frame * m.frame_time_s
-            )
-            plan = dataclasses.replace(plan, blend_in_s=fade_s)
-            seen = shown.on_feet(shown.faded(m, pose_root, fade_s), footing.contacts(m))
-            values, _ = quality_strike.values(seen, self._roles(character), facts)
-            misses = quality_strike.misses(values, plan.reachable)
+            plan, misses = self._judged(plan, facts, pose_root, start_m, character)
             return fallback.Attempt(chosen.index, chosen.name, plan, misses)
 
         n_clips = len(query.clips_of(self.db, order))
         best, rejected = fallback.first_believable(order, n_clips, attempt)
         return dataclasses.replace(best.result, search_ms=searched_ms[0], rejected=rejected)
+
+    def _judged(
+        self, plan: StrikePlan, facts: quality_strike.Facts, pose_root: Pose,
+        start_m: NDArray[np.float64], character: Character,
+    ) -> tuple[StrikePlan, list[str]]:  # fmt: skip
+        """The plan with its fade's length (``shown.blend_in_s``), and the targets it
+        misses as the world will show it: faded in from ``pose_root`` (joints
+        ``start_m``), sampled at the tick rate, its feet held."""
+        m = plan.motion
+        lead_s = plan.contact_frame * m.frame_time_s
+        fade_s = shown.blend_in_s(start_m, shown.first_positions(m), lead_s)
+        ticks, near = shown.at_rate(shown.faded(m, pose_root, fade_s), self.tick_hz)
+        seen = shown.on_feet(ticks, footing.contacts(m)[near])
+        contact = min(round(lead_s * self.tick_hz), len(near) - 1)
+        at_ticks = dataclasses.replace(facts, held=facts.held[near], contact_frame=contact)
+        values, _ = quality_strike.values(seen, self._roles(character), at_ticks)
+        return dataclasses.replace(plan, blend_in_s=fade_s), quality_strike.misses(
+            values, plan.reachable
+        )
 
     def warm_up(self, character: Character, pose_root: Pose) -> None:
         """Run every order once (caches, lazy tables), so the first real order is fast."""
@@ -321,14 +336,14 @@ class PlanRequest:
         raise ValueError(f"unknown planning job {self.kind!r}")
 
 
-def builtin_planner(search: query.SearchConfig | None = None) -> Planner:
+def builtin_planner(search: query.SearchConfig | None = None, tick_hz: float = 60.0) -> Planner:
     """A planner over a database built in memory from the built-in library."""
     from sparring.server.adapt import offline
     from sparring.server.search import build, sources
 
     clips, actor_height_m = sources.from_library()
     db = build.build(clips, actor_height_m)
-    return Planner(db, lambda name: offline.load_clip(name, None), search)
+    return Planner(db, lambda name: offline.load_clip(name, None), search, tick_hz=tick_hz)
 
 
 def make_planner(cfg: Config) -> Planner:
@@ -339,10 +354,10 @@ def make_planner(cfg: Config) -> Planner:
 
     search = query.SearchConfig(w_q=cfg.search.w_posture, w_c=cfg.search.w_constraint)
     if cfg.database is None:
-        return builtin_planner(search)
+        return builtin_planner(search, cfg.rate_hz)
     loaded = dbfile.load_with_clips(cfg.database, cfg.motions_dir)
 
     def load(name: str) -> Clip:
         return offline.supported_clip(loaded.motions[name], loaded.support_joints[name])
 
-    return Planner(loaded.db, load, search, loaded.motions.__getitem__)
+    return Planner(loaded.db, load, search, loaded.motions.__getitem__, cfg.rate_hz)

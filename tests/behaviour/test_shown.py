@@ -88,3 +88,17 @@ def test_a_strike_from_a_body_far_from_its_start_fades_in_slower(kick: tuple) ->
     assert peak(again.blend_in_s) < peak(shown.MIN_S)
     # smoothstep's steepest slope is 1.5 / length; the plan's own speed adds to it
     assert peak(again.blend_in_s) <= own + 1.5 * gap / again.blend_in_s + 1e-6
+
+
+def test_a_plan_sampled_at_the_tick_rate_is_what_the_fighter_plays(kick: tuple) -> None:
+    plan, _ = kick
+    m = plan.motion
+    ticks, near = shown.at_rate(m, 60.0)
+    assert ticks.frame_time_s == pytest.approx(1 / 60) and len(near) == len(ticks.lrot)
+    assert len(near) == int(np.floor(m.duration_s * 60 + 1e-9)) + 1
+    g, gm = kinematics.positions(ticks), kinematics.positions(m)
+    np.testing.assert_allclose(g[::2], gm[: len(g[::2])], atol=1e-9)  # every other tick a frame
+    assert np.all(near[::2] == np.arange(len(g[::2])))
+    # central differences over 30 Hz frames average two frames: the ticks show the peak
+    peak_ticks = figures.speeds_m_s(g, 1 / 60).max()
+    assert peak_ticks >= figures.speeds_m_s(gm, m.frame_time_s).max() - 1e-9
