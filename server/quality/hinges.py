@@ -2,17 +2,23 @@
 
 For a hinge root -> middle -> end (hip, knee, ankle), the bend normal is
 ``n = (middle - root) x (end - middle)``. A real knee bends about an axis fixed in the
-thigh, so ``n`` expressed in the root joint's own frame keeps one direction; the
-clip's reference is the sum of those local normals over all frames (bent frames
-weigh most, near-straight ones almost nothing). Between two consecutive frames, both
-bent between ``BENT_RAD`` and ``FOLDED_RAD``, the hinge flips when either
-- the bend's sign against the reference reverses (it bends backwards), or
+thigh, so ``n`` expressed in the root joint's own frame keeps its direction. Between two
+consecutive frames, both bent between ``BENT_RAD`` and ``FOLDED_RAD``, the hinge flips
+when either
+- that local normal turns by more than 90 degrees (it bends the other way, or the thigh
+  twists round under a knee that stays put), or
 - the middle joint's direction about the root -> end axis turns by more than
   ``SWING_RAD`` (the knee swinging round its limb line faster than any leg can).
 Near full extension the normal is noise, so frames bent less than ``BENT_RAD`` never
 count: a leg straightening and bending again the same way is no flip. Folded past
 ``FOLDED_RAD`` (beyond a human elbow's 145 degrees) the two segments are nearly
 parallel again and the normal as ill-defined.
+
+The first rule once compared the normal's side against the clip's mean normal instead. A
+normal near perpendicular to that mean crossed it with 1-3 degrees of change: of the
+search's first choices on issue 11's grid, 36 of accad's 44 "flips" (45 of Bandai's 54)
+were such crossings with the limb turning under 55 degrees in the frame; 1 (5) of them
+turned the local normal past 90 degrees. This rule counts 10 (14).
 """
 
 from __future__ import annotations
@@ -44,12 +50,12 @@ def _segments(gpos_m: Array, hinges: Index) -> tuple[Array, Array]:
     return p[..., 1, :] - p[..., 0, :], p[..., 2, :] - p[..., 1, :]
 
 
-def _sign_flips(gpos_m: Array, grot: Array, hinges: Index) -> NDArray[np.bool_]:
-    """``(F - 1, H)`` whether the bend's side reverses from each frame to the next."""
+def _reversals(gpos_m: Array, grot: Array, hinges: Index) -> NDArray[np.bool_]:
+    """``(F - 1, H)`` whether the bend normal, in the root joint's frame, turns by more
+    than 90 degrees from each frame to the next."""
     u, w = _segments(gpos_m, hinges)
-    local = quat.apply(quat.inv(grot[:, hinges[:, 0], :]), np.cross(u, w))
-    side = np.sign(np.sum(local * local.sum(axis=0), axis=-1))
-    return np.asarray(side[1:] != side[:-1])
+    local = _unit(quat.apply(quat.inv(grot[:, hinges[:, 0], :]), np.cross(u, w)))
+    return np.asarray(np.sum(local[1:] * local[:-1], axis=-1) < 0.0)
 
 
 def swing_rad(gpos_m: Array, hinges: Index) -> Array:
@@ -68,5 +74,5 @@ def flips(gpos_m: Array, grot: Array, hinges: Index) -> NDArray[np.bool_]:
     bend = bend_rad(gpos_m, hinges)
     bent = (bend >= BENT_RAD) & (bend <= FOLDED_RAD)
     both = bent[1:] & bent[:-1]
-    turned = _sign_flips(gpos_m, grot, hinges) | (swing_rad(gpos_m, hinges) > SWING_RAD)
+    turned = _reversals(gpos_m, grot, hinges) | (swing_rad(gpos_m, hinges) > SWING_RAD)
     return np.asarray(both & turned)

@@ -22,9 +22,11 @@ from tests.behaviour.test_world import DT, run, settle, still
 from tests.conftest import MOCAP
 
 KID = characters.library()["kid"]
-#: The kid's head-high right kick and right punch of issue 11's grid (bench.quality.targets).
+LONGLEGS = characters.library()["longlegs"]
+#: Issue 11's grid (bench.quality.targets): the kid's head-high right kick, longlegs'
+#: chest-high left punch.
 KICK = np.array([-0.12, 0.83, 0.54])
-PUNCH = np.array([-0.1, 1.12, 0.41])
+PUNCH = np.array([0.0, 1.268, 0.581])
 
 
 @pytest.fixture(scope="module")
@@ -35,25 +37,30 @@ def bandai(tmp_path_factory: pytest.TempPathFactory) -> config.Config:
     return config.load(None, {"record_dir": "", "database": str(path)}, environ={})
 
 
-def _guard() -> tuple[np.ndarray, np.ndarray]:
-    lrot, root, _ = offline.guard_on(KID, 1)
+def _guard(character: characters.Character = KID) -> tuple[np.ndarray, np.ndarray]:
+    lrot, root, _ = offline.guard_on(character, 1)
     return root[0], lrot[0]
 
 
-def test_a_clip_whose_elbow_flips_is_passed_over_for_the_next(bandai: config.Config) -> None:
-    plan = make_planner(bandai).plan("punch-right", PUNCH, _guard(), KID)
+def test_a_clip_whose_support_foot_slides_is_passed_over_for_the_next(
+    bandai: config.Config,
+) -> None:
+    """Played as the world plays it (faded in, at 60 Hz, feet held), punch_normal_001's
+    support foot slides 4 cm under longlegs: its mirrored twin is played instead."""
+    plan = make_planner(bandai).plan("punch-left", PUNCH, _guard(LONGLEGS), LONGLEGS)
     [passed] = plan.rejected
-    assert passed.clip == "dataset-1_punch_normal_002"
-    assert any(m.startswith("flips ") for m in passed.misses)
-    assert plan.clip == "dataset-1_punch_normal_001~mirror"
+    assert passed.clip == "dataset-1_punch_normal_001"
+    assert any(m.startswith("support_skating_m ") for m in passed.misses), passed
+    assert plan.clip == "dataset-1_punch_normal_002~mirror"
     assert plan.reachable and plan.predicted_error_m < 0.01
 
 
 def test_the_only_right_kick_flipping_an_elbow_is_refused_across_the_planning_process(
     bandai: config.Config,
 ) -> None:
-    """Bandai's one right kick swings the kid's arm round (its mirror is a left kick): the
-    order is refused, and the refusal crosses the planning process's pipe whole."""
+    """Bandai's one right kick folds the kid's knee from straight at contact, its foot
+    past 15 m/s at 60 Hz (its mirror is a left kick): the order is refused, and the
+    refusal crosses the planning process's pipe whole."""
     worker = PlanningWorker(bandai)
     try:
         job = PlanRequest("plan", KID, "kick-right", KICK, _guard())
@@ -63,6 +70,7 @@ def test_the_only_right_kick_flipping_an_elbow_is_refused_across_the_planning_pr
         worker.shutdown()
     [tried] = refused.value.rejected
     assert tried.clip == "dataset-1_kick_normal_001" and refused.value.order == "kick-right"
+    assert any(m.startswith("peak_joint_speed_m_s ") for m in tried.misses), tried
     assert str(refused.value).startswith("no clip for kick-right meets the motion-quality")
 
 

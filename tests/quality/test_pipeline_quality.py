@@ -140,19 +140,17 @@ TARGETS = {
 
 #: (database, target) pairs a played strike misses today (strict xfails: the worst figure
 #: and where it comes from). None since the fallback (adapt.fallback): the search's first
-#: choices still miss (accad: 7/72 contact skating, 21/72 flips; Bandai: 3/72 support
-#: skating, 26/72 flips, at 46c8203), and `make bench` counts them; those strikes are now
-#: played from the next clip or refused (``test_refusals``).
+#: choices still miss some (`make bench` counts them); those strikes are played from the
+#: next clip or refused (``test_no_strike_of_the_grid_is_refused``).
 FAILING: dict[tuple[str, str], str] = {}
 
 #: Databases some strikes of the grid are refused on today, and why.
 REFUSING: dict[str, str] = {
-    "bandai": "8/72: the head-high kick-right on every character (Bandai's one right kick, "
+    "bandai": "6/72: the head-high kick-right on every character. Bandai's one right kick, "
     "kick_normal_001, is a roundhouse sweeping through on a straight leg: d(t) takes it out "
-    "of reach, then folds the knee from straight to 120-145 degrees in 2-3 frames at contact, "
-    "its kicking knee turning round; its mirror is a left kick) and two lanky punch-lefts "
-    "(punch_normal_001's support foot shuffles 1.2-1.8 cm under the plant, its mirrored "
-    "twin flips an elbow)",
+    "of reach, then folds the knee from straight to 120-145 degrees in 2-3 frames at "
+    "contact, the kicking knee swinging round its leg line (1-2 flips); its mirror is a "
+    "left kick",
 }
 
 

@@ -164,6 +164,34 @@ def test_a_knee_swinging_round_its_limb_line_in_one_frame_is_a_flip() -> None:
     assert np.rad2deg(hinges.swing_rad(gpos, ROLES.hinges)[0, 0]) > 90.0
 
 
+def _bent_plane(angles_deg: np.ndarray) -> np.ndarray:
+    """A 30-degree knee whose bend plane turns about the vertical limb line, frame by frame."""
+    a = np.deg2rad(angles_deg)
+    gpos = np.zeros((len(a), 4, 3))
+    gpos[:, 0] = (0.0, 1.0, 0.0)
+    gpos[:, 2] = (0.0, 0.2, 0.0)
+    gpos[:, 1] = np.stack([0.107 * np.sin(a), np.full_like(a, 0.6), 0.107 * np.cos(a)], -1)
+    return gpos
+
+
+def test_a_bend_plane_turning_slowly_round_is_no_flip() -> None:
+    """The knee stands still, then turns 10 degrees a frame through 130: it never bends
+    the other way within a frame (the old rule, the side against the clip's mean normal,
+    saw a flip where it crossed that mean's perpendicular, 10 degrees in one frame)."""
+    gpos = _bent_plane(np.concatenate((np.zeros(15), np.arange(10.0, 131.0, 10.0))))
+    assert not hinges.flips(gpos, quat.identity((len(gpos), 4)), ROLES.hinges).any()
+
+
+def test_a_thigh_twisting_round_under_a_still_knee_is_a_flip() -> None:
+    """The knee stays put but the thigh's own frame turns 180 degrees about it in one
+    frame: the hinge axis reverses (a skinned thigh would wring), with no swing at all."""
+    gpos = _bent_plane(np.zeros(2))
+    grot = quat.identity((2, 4))
+    grot[1, 0] = quat.from_axis_angle(np.array([0.0, 1.0, 0.0]), np.pi)
+    assert hinges.swing_rad(gpos, ROLES.hinges)[0, 0] < 1e-9
+    assert hinges.flips(gpos, grot, ROLES.hinges).tolist() == [[True]]
+
+
 def test_a_pelvis_sinking_to_half_height_has_ratio_one_half() -> None:
     root = standing_root(10)
     root[:, 1] = np.linspace(1.0, 0.5, 10)
