@@ -20,12 +20,16 @@ in the same frame. Pure arrays; no clock.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from numpy.typing import NDArray
 
 from sparring.server.adapt import footing
 from sparring.server.motion import kinematics, quat, sampling
 from sparring.server.motion.motion import Motion
+from sparring.server.quality import strike as quality_strike
+from sparring.server.quality.roles import Roles
 
 Array = NDArray[np.float64]
 MIN_S = 0.15
@@ -81,3 +85,17 @@ def at_rate(m: Motion, rate_hz: float) -> tuple[Motion, NDArray[np.int64]]:
 def first_positions(m: Motion) -> Array:
     """``(J, 3)`` the joints of ``m``'s first frame, metres."""
     return kinematics.pose_positions(m.skeleton, m.lpos_m[0, 0], m.lrot[0])
+
+
+def figures_as_seen(
+    m: Motion, start: sampling.Pose, fade_s: float, tick_hz: float, roles: Roles,
+    facts: quality_strike.Facts,
+) -> dict[str, float]:  # fmt: skip
+    """Issue 11's figures of plan motion ``m`` as the world will show it: faded in from
+    ``start`` over ``fade_s``, sampled at ``tick_hz``, its feet held by its own contacts;
+    ``facts`` (the plan's frames) are taken to the ticks."""
+    ticks, near = at_rate(faded(m, start, fade_s), tick_hz)
+    seen = on_feet(ticks, footing.contacts(m)[near])
+    contact = min(round(facts.contact_frame * m.frame_time_s * tick_hz), len(near) - 1)
+    at_ticks = dataclasses.replace(facts, held=facts.held[near], contact_frame=contact)
+    return quality_strike.values(seen, roles, at_ticks)[0]

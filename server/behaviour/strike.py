@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sparring.server.adapt import body as bd
-from sparring.server.adapt import fallback, feet, footing, pipeline
+from sparring.server.adapt import fallback, feet, pipeline
 from sparring.server.adapt import representation as rp
 from sparring.server.adapt.offline import Clip
 from sparring.server.behaviour import captured, shown
@@ -38,7 +38,7 @@ from sparring.server.quality.roles import from_joint_map as roles_of
 from sparring.server.search import features, query
 from sparring.server.search.database import Database
 
-BLEND_IN_S = 0.15
+BLEND_IN_S = shown.MIN_S
 
 
 @dataclass(frozen=True, eq=False)
@@ -165,11 +165,8 @@ class Planner:
         m = plan.motion
         lead_s = plan.contact_frame * m.frame_time_s
         fade_s = shown.blend_in_s(start_m, shown.first_positions(m), lead_s)
-        ticks, near = shown.at_rate(shown.faded(m, pose_root, fade_s), self.tick_hz)
-        seen = shown.on_feet(ticks, footing.contacts(m)[near])
-        contact = min(round(lead_s * self.tick_hz), len(near) - 1)
-        at_ticks = dataclasses.replace(facts, held=facts.held[near], contact_frame=contact)
-        values, _ = quality_strike.values(seen, self._roles(character), at_ticks)
+        roles = self._roles(character)
+        values = shown.figures_as_seen(m, pose_root, fade_s, self.tick_hz, roles, facts)
         return dataclasses.replace(plan, blend_in_s=fade_s), quality_strike.misses(
             values, plan.reachable
         )
@@ -289,7 +286,7 @@ class Planner:
             contact,
             chosen.yaw_rad,
             chosen.shift_m,
-            min(BLEND_IN_S, 0.6 * (contact - begin) * clip.frame_time_s),
+            min(BLEND_IN_S, shown.LEAD_SHARE * (contact - begin) * clip.frame_time_s),
         ), facts
 
 
