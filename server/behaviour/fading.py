@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from sparring.server.motion import kinematics, quat, sampling
+from sparring.server.motion import pose_kernels, quat, sampling
 from sparring.server.motion.skeleton import Skeleton
 
 ARMS_M_S = 1.5
@@ -64,10 +64,16 @@ def arms_fade_s(
     """How long the upper body's offset fades: its largest joint gap (relative to the
     upper body's root, so the root's own offset, which fades with the legs, is not
     counted) at ``ARMS_M_S``, within ``at_least_s`` and ``MAX_ARMS_S``."""
-    a = kinematics.pose_positions(skel, *start)[upper]
-    b = kinematics.pose_positions(skel, *base)[upper]
+    ix = pose_kernels.leg_index(skel)  # the compiled forward kinematics: it runs on a tick
+    a = pose_kernels.forward(ix.parents, ix.offsets_m, *_contiguous(start))[1][upper]
+    b = pose_kernels.forward(ix.parents, ix.offsets_m, *_contiguous(base))[1][upper]
     gap_m = float(np.linalg.norm((a - a[0]) - (b - b[0]), axis=-1).max(initial=0.0))
     return min(max(at_least_s, gap_m / ARMS_M_S), max(MAX_ARMS_S, at_least_s))
+
+
+def _contiguous(pose: sampling.Pose) -> sampling.Pose:
+    return (np.ascontiguousarray(pose[0], dtype=np.float64),
+            np.ascontiguousarray(pose[1], dtype=np.float64))  # fmt: skip
 
 
 def offset(
