@@ -107,10 +107,9 @@ def strike_quality(
     foot is judged over the runs the pipeline held it in (``Strike.planted`` over d(t)'s
     window: a step the capture takes on it is a step)."""
     m = bvh.parse(bvh_write.dumps(out.motion))
-    first, last = out.strike.window
+    strike_held = out.strike.held_support(out.support)
     held = np.zeros(m.lrot.shape[0], bool)
-    span = slice(offline.LEAD_FRAMES + first, offline.LEAD_FRAMES + last + 1)
-    held[span] = out.strike.planted[first : last + 1, out.support]
+    held[offline.LEAD_FRAMES : offline.LEAD_FRAMES + len(strike_held)] = strike_held
     facts = quality_strike.Facts(
         out.support, held, m.skeleton.index(char.strike_joint(order)), out.contact_frame,
         np.asarray(target_m, dtype=np.float64), bool(out.strike.reachable),

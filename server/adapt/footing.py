@@ -117,28 +117,21 @@ class _Foot:
         )
         return ball, self.spot[1]
 
-    def leave(self, free: Pose, now_s: float, settling: bool, swing_s: float = 0.0) -> None:
-        """Start leaving the spot for where the clip has the foot (``free``), the clip
-        planting it again ``swing_s`` later (0: not known)."""
-        self.spot = self.held(now_s)
-        rot = quat.mul(self.spot[1], quat.inv(free[1]))
-        self.offset, self.moved_s, self.settling = (self.spot[0] - free[0], rot), now_s, settling
+    def leave(
+        self, free: Pose, now_s: float, settling: bool, swing_s: float = 0.0,
+        at: Pose | None = None,
+    ) -> None:  # fmt: skip
+        """Start leaving the spot (or ``at``, where a settling step cut short has the foot)
+        for where the clip has the foot (``free``), the clip planting it again ``swing_s``
+        later (0: not known)."""
+        start = self.held(now_s) if at is None else at
+        rot = quat.mul(start[1], quat.inv(free[1]))
+        self.offset, self.moved_s, self.settling = (start[0] - free[0], rot), now_s, settling
         gap_m = float(np.linalg.norm(self.offset[0][[0, 2]]))
         self.release_s = SETTLE_S if settling else max(
             RELEASE_S, RELEASE_SHARE * swing_s, gap_m / RELEASE_M_S
         )
-        self.left, self.spot, self.landing = self.spot, None, None
-
-    def hand_over(self, at: Pose, free: Pose, now_s: float) -> None:
-        """Cut a settling step short where it has the foot (``at``): the clip now moves
-        the foot itself (a strike or a step began on it), so the foot goes on from there
-        and the gap to the clip's foot (``free``) decays as a release's. Finishing the
-        step instead froze a kicking foot in the air at the step's landing, then whipped
-        it to the kick (17.8 m/s)."""
-        rot = quat.mul(at[1], quat.inv(free[1]))
-        self.offset, self.moved_s, self.settling = (at[0] - free[0], rot), now_s, False
-        self.release_s = max(RELEASE_S, float(np.linalg.norm(self.offset[0][[0, 2]])) / RELEASE_M_S)
-        self.left, self.spot, self.landing = None, None, None
+        self.left, self.spot, self.landing = start, None, None
 
     def target(self, free: Pose, now_s: float) -> Pose:
         """Ball and foot rotation this tick, given where the clip has them (``free``)."""
@@ -236,8 +229,11 @@ class Footing:
     ) -> bool:
         """One foot's state this tick; True while it is held or on its way somewhere."""
         if f.settling:
-            if not planted and not settle:  # the clip lifts it: no longer the guard's step
-                f.hand_over(f.target(free, now_s), free, now_s)
+            if not planted and not settle:
+                # The clip (a strike, a step) lifts it: the foot goes on from where the
+                # step has it. Finishing the step instead froze a kicking foot in the air
+                # at the step's landing, then whipped it to the kick (17.8 m/s).
+                f.leave(free, now_s, settling=False, at=f.target(free, now_s))
                 return True
             if now_s - f.moved_s < SETTLE_S:
                 return True

@@ -52,6 +52,14 @@ class Strike:
     window: tuple[int, int]
     planted: NDArray[np.bool_]
 
+    def held_support(self, support: int) -> NDArray[np.bool_]:
+        """``(F,)`` the frames the ``support`` foot is held in: ``planted`` over d(t)'s
+        window (a step the capture takes on it is not held)."""
+        first, last = self.window
+        held = np.zeros(self.planted.shape[0], bool)
+        held[first : last + 1] = self.planted[first : last + 1, support]
+        return held
+
 
 def window(order: str, planted: NDArray[np.bool_], contact: int) -> tuple[int, int]:
     """First and last frame of d(t): a kick's, from its foot's lift-off to

@@ -26,7 +26,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sparring.server.adapt import footing
-from sparring.server.motion import kinematics, quat, sampling
+from sparring.server.behaviour import fading
+from sparring.server.motion import kinematics, sampling
 from sparring.server.motion.motion import Motion
 from sparring.server.quality import strike as quality_strike
 from sparring.server.quality.roles import Roles
@@ -46,15 +47,15 @@ def blend_in_s(start_m: Array, first_m: Array, lead_s: float) -> float:
 
 def faded(m: Motion, start: sampling.Pose, blend_s: float) -> Motion:
     """``m`` faded in from ``start`` (root ``(3,)`` m, ``lrot`` ``(J, 4)``) over
-    ``blend_s``, as the fighter does: root offset added, rotations pre-multiplied per
-    joint, both fading by a smoothstep."""
-    n, j = m.lrot.shape[:2]
-    t_s = np.arange(n, dtype=np.float64) * m.frame_time_s
+    ``blend_s``, frame by frame as the fighter does it (``fading.offset``, one weight
+    for the whole body as for a strike's fade)."""
+    t_s = np.arange(m.n_frames, dtype=np.float64) * m.frame_time_s
     w = sampling.smoothstep(t_s / max(blend_s, 1e-9))
-    delta = np.broadcast_to(quat.mul(start[1], quat.inv(m.lrot[0])), (n, j, 4))
-    ease = quat.slerp(delta, quat.identity((n, j)), np.broadcast_to(w[:, None], (n, j)))
-    lrot = quat.normalize(quat.mul(ease, m.lrot))
-    root = m.lpos_m[:, 0] + (1.0 - w)[:, None] * (start[0] - m.lpos_m[0, 0])
+    base = (m.lpos_m[0, 0], m.lrot[0])
+    every = np.ones(m.lrot.shape[1], bool)
+    poses = [fading.offset((m.lpos_m[k, 0], m.lrot[k]), start, base, float(w[k]), float(w[k]),
+                           every) for k in range(m.n_frames)]  # fmt: skip
+    root, lrot = np.array([p[0] for p in poses]), np.array([p[1] for p in poses])
     return Motion.from_root(m.skeleton, root, lrot, m.frame_time_s)
 
 

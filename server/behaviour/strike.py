@@ -263,9 +263,7 @@ class Planner:
         )
         motion = Motion.from_root(skel, s.lpos_m[:, 0], s.lrot, clip.frame_time_s)
         adapt_ms = (time.perf_counter() - t0) * 1e3
-        first, last = s.window
-        held = np.zeros(len(s.planted), bool)
-        held[first : last + 1] = s.planted[first : last + 1, support]
+        held = s.held_support(support)
         reachable = bool(np.asarray(s.reachable).reshape(-1)[0])
         facts = quality_strike.Facts(
             support, held, skel.index(character.strike_joint(order)), contact - begin,

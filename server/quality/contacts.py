@@ -111,7 +111,8 @@ def held_skating_m(points_m: Array, held: NDArray[np.bool_]) -> float:
     each frame's step that of its stiller point (``points_m`` ``(F, K, 3)``: heel, ball),
     as ``detect`` measures a contact: a step the capture takes between two holds is no
     slide, a pivot on the ball or heel is none either."""
-    step = steps_m(points_m).min(axis=-1)
-    edges = np.flatnonzero(np.diff(np.concatenate(([0], held.astype(np.int8), [0]))))
-    runs = [step[a : b - 1].sum() for a, b in zip(edges[::2], edges[1::2], strict=True)]
-    return float(max(runs, default=0.0))
+    ids = _run_ids(np.asarray(held, dtype=bool)[:, None])  # (F, 1)
+    step = np.zeros(ids.shape)
+    step[:-1, 0] = steps_m(points_m).min(axis=-1)
+    step[:-1] *= (ids[1:] == ids[:-1]) & (ids[1:] > 0)  # both frames in one run
+    return float(_per_run(ids, step)[0, 1:].max(initial=0.0))

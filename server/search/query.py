@@ -369,6 +369,8 @@ def clips_of(db: Database, order: str) -> I64:
 
 def _excluded(db: Database, order: str, exclude: Collection[int]) -> I64:
     out = np.asarray(sorted(exclude), dtype=np.int64)
+    if not len(out):  # the search's plain call: nothing to check
+        return out
     if not len(np.setdiff1d(clips_of(db, order), out)):
         raise ValueError(f"every clip for {order} is excluded ({len(out)} clips)")
     return out
